@@ -1,0 +1,14 @@
+"""sb3-stabq: Stable-Baselines3 algorithms of *Stabilizing Q-Learning for Continuous Control*."""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from sb3_stabq.aql import AQL
+from sb3_stabq.common.off_policy import ModelLoadError, NonFiniteLossError
+from sb3_stabq.td2gn import TD2GN
+
+try:
+    __version__ = version("sb3-stabq")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0.0.0"
+
+__all__ = ["AQL", "TD2GN", "ModelLoadError", "NonFiniteLossError", "__version__"]

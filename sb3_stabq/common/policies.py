@@ -1,0 +1,144 @@
+"""Policy base shared by the algorithms: an actor plus the normalized critic ensemble and its target."""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor, get_actor_critic_arch
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+
+from sb3_stabq.common.critics import EnsembleCritic, check_critic_config
+from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, CriticArch
+from sb3_stabq.common.layers import NormType
+
+DEFAULT_NET_ARCH = [256, 256]
+
+
+class EnsembleCriticPolicy(BasePolicy):
+    """
+    An actor (built by the subclass in :meth:`make_actor`) and an :class:`EnsembleCritic`, with an EMA target
+    copy of the critic when ``use_target_critic`` (the algorithm sets it from ``tau < 1``). A subclass stores
+    its actor's options before calling ``super().__init__``, which builds the networks.
+
+    :param observation_space: observation space
+    :param action_space: action space
+    :param lr_schedule: learning rate schedule
+    :param net_arch: hidden widths, a list for both networks or ``dict(pi=[...], qf=[...])``; default [256, 256]
+    :param features_extractor_class: features extractor (``FlattenExtractor``, ``CombinedExtractor`` for Dict)
+    :param features_extractor_kwargs: its keyword arguments
+    :param normalize_images: whether to divide image observations by 255
+    :param optimizer_class: optimizer of actor and critic (Adam)
+    :param optimizer_kwargs: its keyword arguments, without the learning rate
+    :param n_critics: critics in the ensemble; the TD target takes their minimum
+    :param critic_norm: ``"group"`` (default), ``"layer"`` or ``None`` after every hidden Linear of the critic
+    :param norm_groups: groups of the GroupNorm (16: sqrt of the width 256, thesis 3.3)
+    :param critic_arch: ``"mlp"`` or ``"residual"`` (thesis 2.2, ``n_blocks`` blocks of widths 2048/1024)
+    :param n_blocks: residual blocks
+    :param residual_widths: (inner, block) widths of a residual block
+    :param use_target_critic: keep an EMA copy of the critic for the TD target (set by the algorithm from tau)
+    """
+
+    actor: BasePolicy
+    critic: EnsembleCritic
+    critic_target: EnsembleCritic | None
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        n_critics: int = 2,
+        critic_norm: NormType = "group",
+        norm_groups: int = 16,
+        critic_arch: CriticArch = "mlp",
+        n_blocks: int = 1,
+        residual_widths: tuple[int, int] = RESIDUAL_WIDTHS,
+        use_target_critic: bool = True,
+    ) -> None:
+        super().__init__(
+            observation_space,
+            action_space,
+            features_extractor_class,
+            features_extractor_kwargs,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            squash_output=True,
+            normalize_images=normalize_images,
+        )
+        check_critic_config(n_critics, critic_norm, critic_arch)
+        self.net_arch = DEFAULT_NET_ARCH if net_arch is None else net_arch
+        self.actor_arch, critic_net_arch = get_actor_critic_arch(self.net_arch)
+        self.norm_groups = norm_groups
+        self.use_target_critic = use_target_critic
+        self.critic_kwargs: dict[str, Any] = {
+            "observation_space": self.observation_space,
+            "action_space": self.action_space,
+            "net_arch": critic_net_arch,
+            "normalize_images": normalize_images,
+            "n_critics": n_critics,
+            "critic_norm": critic_norm,
+            "norm_groups": norm_groups,
+            "critic_arch": critic_arch,
+            "n_blocks": n_blocks,
+            "residual_widths": tuple(residual_widths),
+        }
+        self._build(lr_schedule)
+
+    @abstractmethod
+    def make_actor(self) -> BasePolicy:
+        """Build the actor (with its own features extractor)."""
+
+    def make_critic(self) -> EnsembleCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, None)
+        return EnsembleCritic(**critic_kwargs).to(self.device)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        self.actor = self.make_actor()
+        self.actor.optimizer = self.optimizer_class(self.actor.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+        self.critic = self.make_critic()
+        self.critic.optimizer = self.optimizer_class(self.critic.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+        self.critic_target = None
+        if self.use_target_critic:
+            self.critic_target = self.make_critic()
+            self.critic_target.load_state_dict(self.critic.state_dict())
+            self.critic_target.set_training_mode(False)
+            self.critic_target.requires_grad_(False)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        critic_kwargs = self.critic_kwargs
+        data.update(
+            net_arch=self.net_arch,
+            lr_schedule=self._dummy_schedule,
+            optimizer_class=self.optimizer_class,
+            optimizer_kwargs=self.optimizer_kwargs,
+            features_extractor_class=self.features_extractor_class,
+            features_extractor_kwargs=self.features_extractor_kwargs,
+            use_target_critic=self.use_target_critic,
+            **{
+                key: critic_kwargs[key]
+                for key in ("n_critics", "critic_norm", "norm_groups", "critic_arch", "n_blocks", "residual_widths")
+            },
+        )
+        return data
+
+    def forward(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self._predict(observation, deterministic=deterministic)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self.actor._predict(observation, deterministic=deterministic)
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.actor.set_training_mode(mode)
+        self.critic.set_training_mode(mode)
+        self.training = mode

@@ -1,0 +1,27 @@
+"""Learning checks: each trains an agent on Pendulum-v1 and asserts the evaluated return (minutes each)."""
+
+import pytest
+from stable_baselines3.common.evaluation import evaluate_policy
+
+from sb3_stabq import AQL, TD2GN
+
+PENDULUM_STEPS = 10_000  # the issue's "about 15k steps": these configurations get there sooner
+PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
+
+
+@pytest.mark.learning
+@pytest.mark.parametrize(
+    ("algo", "kwargs"),
+    [
+        (TD2GN, {}),
+        (TD2GN, {"tau": 1.0}),
+        (AQL, {"asymmetry": 0.6}),
+    ],
+    ids=["td2gn", "td2gn-no-target-network", "aql-0.6"],
+)
+def test_learns_pendulum(algo, kwargs):
+    model = algo("MlpPolicy", "Pendulum-v1", learning_starts=1_000, seed=0, **kwargs)
+    model.learn(PENDULUM_STEPS)
+    mean_return, _ = evaluate_policy(model, model.get_env(), n_eval_episodes=10)
+    print(f"{algo.__name__} {kwargs}: mean return {mean_return:.1f} after {PENDULUM_STEPS} steps")
+    assert mean_return > PENDULUM_THRESHOLD
