@@ -4,6 +4,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from sb3_stabq.aql import AQL
 from sb3_stabq.common.off_policy import ModelLoadError, NonFiniteLossError
+from sb3_stabq.saclite import SACLite
 from sb3_stabq.td2gn import TD2GN
 
 try:
@@ -11,4 +12,4 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0"
 
-__all__ = ["AQL", "TD2GN", "ModelLoadError", "NonFiniteLossError", "__version__"]
+__all__ = ["AQL", "TD2GN", "ModelLoadError", "NonFiniteLossError", "SACLite", "__version__"]

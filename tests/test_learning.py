@@ -3,10 +3,11 @@
 import pytest
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from sb3_stabq import AQL, TD2GN
+from sb3_stabq import AQL, TD2GN, SACLite
 
 PENDULUM_STEPS = 10_000  # the "about 15k steps": these configurations get there sooner
 PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
+IMPROVED_ON_RANDOM = -800.0
 
 
 @pytest.mark.learning
@@ -16,12 +17,17 @@ PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
         (TD2GN, {}),
         (TD2GN, {"tau": 1.0}),
         (AQL, {"asymmetry": 0.6}),
+        (SACLite, {}),
+        (SACLite, {"policy": "CNFPolicy"}),
+        (SACLite, {"policy": "VQLPolicy"}),
     ],
-    ids=["td2gn", "td2gn-no-target-network", "aql-0.6"],
+    ids=["td2gn", "td2gn-no-target-network", "aql-0.6", "saclite", "saclite-cnf", "saclite-vql"],
 )
 def test_learns_pendulum(algo, kwargs):
-    model = algo("MlpPolicy", "Pendulum-v1", learning_starts=1_000, seed=0, **kwargs)
+    kwargs = {"policy": "MlpPolicy", **kwargs}
+    model = algo(env="Pendulum-v1", learning_starts=1_000, seed=0, **kwargs)
     model.learn(PENDULUM_STEPS)
     mean_return, _ = evaluate_policy(model, model.get_env(), n_eval_episodes=10)
     print(f"{algo.__name__} {kwargs}: mean return {mean_return:.1f} after {PENDULUM_STEPS} steps")
-    assert mean_return > PENDULUM_THRESHOLD
+    # the squashed-Gaussian and deterministic actors must solve it; CNF and VQL must clearly beat random
+    assert mean_return > (PENDULUM_THRESHOLD if kwargs["policy"] == "MlpPolicy" else IMPROVED_ON_RANDOM)

@@ -6,6 +6,8 @@ from sb3_stabq.common.losses import (
     asymmetric_td_loss,
     check_asymmetry,
     ensemble_critic_loss,
+    entropy_coef_loss,
+    max_entropy_actor_loss,
     twin_min_td_target,
 )
 
@@ -59,3 +61,17 @@ def test_actor_loss_averages_over_critics_and_batch():
 def test_asymmetry_outside_open_interval_is_rejected(alpha):
     with pytest.raises(ValueError, match=r"outside \(0, 1\)"):
         check_asymmetry(alpha)
+
+
+def test_max_entropy_actor_loss_on_known_numbers():
+    q = th.tensor([[[1.0], [4.0]], [[3.0], [0.0]]])  # mean over critics: (2, 2)
+    log_prob = th.tensor([-1.0, 3.0])
+    # mean(0.5 * log_prob - mean_i Q_i) = mean(-0.5 - 2, 1.5 - 2) = -1.5
+    assert max_entropy_actor_loss(q, log_prob, 0.5).item() == pytest.approx(-1.5)
+
+
+def test_entropy_coefficient_rises_when_entropy_is_below_target():
+    log_ent_coef = th.zeros(1, requires_grad=True)
+    log_prob = th.tensor([2.0, 2.0])  # entropy -2, below the target -1
+    entropy_coef_loss(log_ent_coef, log_prob, target_entropy=-1.0).backward()
+    assert log_ent_coef.grad.item() == pytest.approx(-1.0)  # gradient descent increases log beta

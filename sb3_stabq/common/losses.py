@@ -69,3 +69,22 @@ def actor_q_loss(q: th.Tensor) -> th.Tensor:
     :param q: ``(n_critics, batch, 1)`` Q-values of the policy's actions
     """
     return -q.mean()
+
+
+def max_entropy_actor_loss(q: th.Tensor, log_prob: th.Tensor, ent_coef: th.Tensor | float) -> th.Tensor:
+    """
+    SACLite actor loss (thesis eq. 2.1.1): ``E[beta * log pi(a|s) - mean_i Q_i(s, a)]``, ``a ~ pi(.|s)``.
+
+    :param q: ``(n_critics, batch, 1)`` Q-values of the sampled actions
+    :param log_prob: ``(batch,)`` their log-density (for VQL: the training estimate)
+    :param ent_coef: beta
+    """
+    return (ent_coef * log_prob - q.mean(dim=0).squeeze(-1)).mean()
+
+
+def entropy_coef_loss(log_ent_coef: th.Tensor, log_prob: th.Tensor, target_entropy: float) -> th.Tensor:
+    """
+    SAC's automatic entropy tuning: ``-log(beta) * (log pi + target_entropy)``, averaged. Descending it
+    raises beta while the policy's entropy ``-log pi`` is below the target, and lowers it above.
+    """
+    return -(log_ent_coef * (log_prob.detach() + target_entropy)).mean()

@@ -1,0 +1,21 @@
+from sb3_stabq.saclite.policies import (
+    CNFPolicy,
+    MlpPolicy,
+    MultiInputCNFPolicy,
+    MultiInputPolicy,
+    MultiInputVQLPolicy,
+    SACLitePolicy,
+    VQLPolicy,
+)
+from sb3_stabq.saclite.saclite import SACLite
+
+__all__ = [
+    "CNFPolicy",
+    "MlpPolicy",
+    "MultiInputCNFPolicy",
+    "MultiInputPolicy",
+    "MultiInputVQLPolicy",
+    "SACLite",
+    "SACLitePolicy",
+    "VQLPolicy",
+]
