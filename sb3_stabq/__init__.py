@@ -2,6 +2,7 @@
 
 from importlib.metadata import PackageNotFoundError, version
 
+import sb3_stabq.envs  # noqa: F401  (registers Navigation{n}D-v0)
 from sb3_stabq.aql import AQL
 from sb3_stabq.common.off_policy import ModelLoadError, NonFiniteLossError
 from sb3_stabq.saclite import SACLite

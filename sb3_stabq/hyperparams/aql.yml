@@ -1,0 +1,201 @@
+# RL Zoo hyperparameters for AQL (sb3-stabq). The algorithm's defaults are the thesis' (see SPEC / README):
+# lr 3e-4, batch 256, buffer 1e6, learning_starts 1e4, gamma 0.99, tau 0.005, [256, 256] with GroupNorm(16) critics.
+# An entry sets the budget (thesis: 1e6 steps for MuJoCo, DMC and Box2D; 1e5 for Navigation) and what differs.
+# asymmetry (alpha) comes from thesis table 3.1 where it reports the task; 0.5 (the symmetric loss) elsewhere,
+# to be tuned: rl_zoo3 train --algo aql --env ENV -optimize (see README).
+# quick check: solves Pendulum within about 1e4 steps (alpha 0.6, as in tests/test_learning.py)
+Pendulum-v1:
+  n_timesteps: !!float 2e4
+  policy: 'MlpPolicy'
+  learning_starts: 1000
+  asymmetry: 0.6
+
+# table 3.1: 10300 at 0.5 (10000 at 0.6), the best column
+HalfCheetah-v4:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+HalfCheetah-v5:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+# not in table 3.1: symmetric loss, tune it
+Hopper-v4:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Hopper-v5:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+# not in table 3.1: symmetric loss, tune it
+Walker2d-v4:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Walker2d-v5:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+# table 3.1: 1240 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy and the text says MuJoCo needs the most asymmetry: tune it
+Ant-v4:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Ant-v5:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+# table 3.1: 2550 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy: tune it
+Humanoid-v4:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Humanoid-v5:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+# table 3.1: 168 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy: tune it
+BipedalWalker-v3:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 340 at 0.5, the best column
+dm_control/acrobot-swingup-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 941 at 0.4, the best column
+dm_control/finger-turn_hard-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.4
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
+dm_control/hopper-hop-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
+dm_control/fish-swim-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 778 at 0.5, the best column
+dm_control/cheetah-run-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
+dm_control/walker-run-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 776 at 0.6, the best column
+dm_control/quadruped-run-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.6
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
+dm_control/swimmer-swimmer15-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
+dm_control/humanoid-stand-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 129 at 0.6, the best column
+dm_control/humanoid-run-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.6
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 197 at 0.7, the best column
+dm_control/dog-run-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.7
+
+# DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
+dm_control/humanoid_CMU-run-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+  asymmetry: 0.5
+
+# Navigation-ND (thesis 3.2, fig. 3.1: 1e5 steps)
+Navigation1D-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Navigation2D-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Navigation5D-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Navigation10D-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Navigation20D-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Navigation50D-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+Navigation100D-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
+# Gymnasium-Robotics goal task with HER (needs the 'robotics' extra)
+FetchReach-v4:
+  n_timesteps: !!float 2e4
+  policy: 'MultiInputPolicy'
+  learning_starts: 1000
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: "dict(goal_selection_strategy='future', n_sampled_goal=4)"
+  asymmetry: 0.5

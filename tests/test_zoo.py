@@ -1,0 +1,158 @@
+"""The RL Zoo integration, through the real ``rl_zoo3`` command line in subprocesses."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+from postgres import postgres_server, server_binaries
+
+BIN = Path(sys.executable).parent
+RL_ZOO3 = str(BIN / "rl_zoo3")
+QUIET = {**os.environ, "PYTHONWARNINGS": "ignore", "OMP_NUM_THREADS": "1"}
+
+
+def zoo(*args: str, cwd: Path, timeout: int = 300) -> str:
+    result = subprocess.run([RL_ZOO3, *args], cwd=cwd, env=QUIET, capture_output=True, text=True, timeout=timeout)
+    assert result.returncode == 0, f"rl_zoo3 {' '.join(args)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    return result.stdout + result.stderr
+
+
+def train(algo: str, env: str, cwd: Path, n: int = 300, *extra: str) -> str:
+    return zoo("train", "--algo", algo, "--env", env, "-n", str(n), "--log-folder", "logs", "--eval-freq", "-1",
+               "-params", "learning_starts:100", "batch_size:32", *extra, cwd=cwd)  # fmt: skip
+
+
+def test_train_then_enjoy_td2gn_on_pendulum(tmp_path):
+    out = train("td2gn", "Pendulum-v1", tmp_path, 400)
+    model = tmp_path / "logs" / "td2gn" / "Pendulum-v1_1" / "Pendulum-v1.zip"
+    assert model.exists(), out
+    config = yaml.unsafe_load((model.parent / "Pendulum-v1" / "config.yml").read_text())
+    assert dict(config)["n_timesteps"] == 20000.0  # read from our hyperparams/td2gn.yml, then overridden by -n
+    out = zoo("enjoy", "--algo", "td2gn", "--env", "Pendulum-v1", "-f", "logs", "-n", "200", "--no-render", cwd=tmp_path)
+    assert "Mean reward" in out
+
+
+def test_train_aql_on_a_dmc_task(tmp_path):
+    train("aql", "dm_control/cheetah-run-v0", tmp_path, 200)
+    run = tmp_path / "logs" / "aql" / "dm_control-cheetah-run-v0_1"
+    config = dict(yaml.unsafe_load((run / "dm_control-cheetah-run-v0" / "config.yml").read_text()))
+    assert config["asymmetry"] == 0.5  # thesis table 3.1
+    assert config["env_wrapper"] == "sb3_stabq.envs.dmc.FlattenFloat32Observation"
+    assert (run / "dm_control-cheetah-run-v0.zip").exists()
+
+
+def test_train_saclite_on_bipedal_walker(tmp_path):
+    train("saclite", "BipedalWalker-v3", tmp_path, 200)
+    assert (tmp_path / "logs" / "saclite" / "BipedalWalker-v3_1" / "BipedalWalker-v3.zip").exists()
+
+
+def test_humanoid_v4_entry_is_found(tmp_path):
+    out = train("td2gn", "Humanoid-v4", tmp_path, 20)
+    config = dict(yaml.unsafe_load((tmp_path / "logs/td2gn/Humanoid-v4_1/Humanoid-v4/config.yml").read_text()))
+    assert config["n_timesteps"] == 1e6 and config["policy"] == "MlpPolicy"
+    assert "default" not in out.lower().split("hyperparameters")[0]
+
+
+def optimize(algo: str, storage: str, study: str, cwd: Path, n_trials: int = 2) -> subprocess.Popen:
+    args = ["train", "--algo", algo, "--env", "Pendulum-v1", "-n", "300", "-params", "learning_starts:100",
+            "-optimize", "--n-trials", str(n_trials), "--n-jobs", "1", "--sampler", "random", "--pruner", "none",
+            "--eval-episodes", "1", "--n-evaluations", "1", "--storage", storage, "--study-name", study,
+            "--log-folder", "logs"]  # fmt: skip
+    return subprocess.Popen([RL_ZOO3, *args], cwd=cwd, env=QUIET, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def run_workers(storage: str, study: str, cwd: Path, workers: int) -> None:
+    processes = [optimize("aql", storage, study, cwd) for _ in range(workers)]
+    for process in processes:
+        out, _ = process.communicate(timeout=600)
+        assert process.returncode == 0, out[-3000:]
+
+
+def completed_trials(storage, study: str) -> list[optuna.trial.FrozenTrial]:
+    from sb3_stabq.zoo.study import open_storage
+
+    trials = optuna.load_study(storage=open_storage(storage), study_name=study).trials
+    return [trial for trial in trials if trial.state == optuna.trial.TrialState.COMPLETE]
+
+
+def test_optimize_aql_records_the_asymmetry_and_exports_a_yaml_entry(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'aql.db'}"
+    run_workers(storage, "aql-pendulum", tmp_path, workers=1)
+    trials = completed_trials(storage, "aql-pendulum")
+    assert len(trials) == 2
+    assert all(0.05 <= trial.params["asymmetry"] <= 0.95 for trial in trials)
+    best = max(trials, key=lambda trial: trial.value)
+    result = subprocess.run(
+        [sys.executable, "-m", "sb3_stabq.zoo", "best-params", "--storage", storage, "--study-name", "aql-pendulum",
+         "--algo", "aql", "--env", "Pendulum-v1"],
+        env=QUIET, capture_output=True, text=True, check=True, timeout=120,
+    )  # fmt: skip
+    entry = yaml.safe_load(result.stdout)["Pendulum-v1"]
+    assert entry["asymmetry"] == pytest.approx(best.params["asymmetry"])
+    assert entry["policy"] == "MlpPolicy" and entry["n_timesteps"] == 20000.0
+    assert entry["policy_kwargs"].startswith("dict(net_arch=")
+
+
+@pytest.mark.parametrize("kind", ["sqlite", "journal"])
+def test_two_workers_share_one_study(tmp_path, kind):
+    storage = f"sqlite:///{tmp_path / 'shared.db'}" if kind == "sqlite" else str(tmp_path / "shared.log")
+    run_workers(storage, "shared", tmp_path, workers=2)
+    assert len(completed_trials(storage, "shared")) == 4
+
+
+def test_two_workers_share_one_study_on_postgresql(tmp_path):
+    bin_dir = server_binaries()
+    if bin_dir is None:
+        pytest.skip("PostgreSQL server binaries (initdb, pg_ctl) are not installed: apt-get install postgresql")
+    with postgres_server(bin_dir) as url:
+        run_workers(url, "shared-pg", tmp_path, workers=2)
+        assert len(completed_trials(url, "shared-pg")) == 4
+
+
+def python(code: str, **env: str) -> str:
+    result = subprocess.run([sys.executable, "-c", code], env={**QUIET, **env}, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result.stdout.strip()
+
+
+def test_start_up_hook_is_installed_and_imports_nothing_heavy():
+    out = python(
+        "import sys; print(any(type(f).__name__ == 'ZooImportHook' for f in sys.meta_path), "
+        "[m for m in ('torch', 'sb3_stabq', 'stable_baselines3', 'rl_zoo3', 'numpy') if m in sys.modules])"
+    )
+    assert out == "True []"
+
+
+def test_importing_rl_zoo3_registers_everything():
+    out = python(
+        "import rl_zoo3, rl_zoo3.hyperparams_opt as h; "
+        "print(sorted(k for k in rl_zoo3.ALGOS if k in ('td2gn', 'aql', 'saclite')), "
+        "all(k in h.HYPERPARAMS_SAMPLER and k in h.HYPERPARAMS_CONVERTER for k in ('td2gn', 'aql', 'saclite')))"
+    )
+    assert out == "['aql', 'saclite', 'td2gn'] True"
+
+
+def test_hook_can_be_turned_off():
+    out = python("import rl_zoo3; print('td2gn' in rl_zoo3.ALGOS)", SB3_STABQ_ZOO_HOOK="0")
+    assert out == "False"
+
+
+def test_hyperparameter_files_cover_the_thesis_environments():
+    from sb3_stabq.zoo import hyperparams_file
+
+    for algo in ("td2gn", "aql", "saclite"):
+        entries = yaml.safe_load(hyperparams_file(algo).read_text())
+        for env in ("Pendulum-v1", "BipedalWalker-v3", "FetchReach-v4", "Navigation10D-v0", "dm_control/humanoid_CMU-run-v0"):
+            assert env in entries, (algo, env)
+        for name in ("HalfCheetah", "Hopper", "Walker2d", "Ant", "Humanoid"):
+            assert f"{name}-v4" in entries and f"{name}-v5" in entries
+        if algo == "aql":
+            assert all(0 < entry["asymmetry"] < 1 for entry in entries.values())
+            assert entries["dm_control/dog-run-v0"]["asymmetry"] == 0.7
+        assert entries["FetchReach-v4"]["replay_buffer_class"] == "HerReplayBuffer"
