@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-ALGORITHMS = ("td2gn", "aql")
+ALGORITHMS = ("td2gn", "aql", "saclite")
 
 
 def demo(algo: str, env_id: str, timesteps: int, seed: int, learning_starts: int, asymmetry: float | None) -> float:

@@ -68,6 +68,11 @@ def optimize(algo: str, storage: str, study: str, cwd: Path, n_trials: int = 2) 
 
 
 def run_workers(storage: str, study: str, cwd: Path, workers: int) -> None:
+    """Create the study once (as ``optuna create-study`` does: two workers racing to create a fresh SQLite schema
+    can collide), then start the workers together; each joins it (the zoo loads an existing study)."""
+    from sb3_stabq.zoo.study import open_storage
+
+    optuna.create_study(storage=open_storage(storage), study_name=study, direction="maximize")
     processes = [optimize("aql", storage, study, cwd) for _ in range(workers)]
     for process in processes:
         out, _ = process.communicate(timeout=600)

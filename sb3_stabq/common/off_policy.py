@@ -124,6 +124,20 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         self._optimizer_step(self.critic.optimizer, loss, "critic loss")
         return loss.detach(), current_q.detach().mean()
 
+    def _actor_q(self, obs: Any, actions: th.Tensor) -> th.Tensor:
+        """
+        ``Q_i(s, a)`` for the actor loss: ``(n_critics, batch, 1)``, differentiable in ``actions`` only. The
+        critic's parameters take no gradient here (the actor's optimizer would ignore it), which saves the
+        weight-gradient half of the critic's backward pass.
+        """
+        for param in self._critic_params:
+            param.requires_grad_(False)
+        try:
+            return self.critic(obs, actions)
+        finally:
+            for param in self._critic_params:
+                param.requires_grad_(True)
+
     def _optimizer_step(self, optimizer: th.optim.Optimizer, loss: th.Tensor, name: str) -> None:
         """Back-propagate ``loss`` and step ``optimizer``, unless the loss is not finite (see ``on_non_finite``)."""
         optimizer.zero_grad(set_to_none=True)

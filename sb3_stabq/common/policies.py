@@ -15,12 +15,31 @@ from stable_baselines3.common.torch_layers import (
     get_actor_critic_arch,
 )
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
 
 from sb3_stabq.common.critics import EnsembleCritic, check_critic_config
 from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, CriticArch
 from sb3_stabq.common.layers import NormType
 
 DEFAULT_NET_ARCH = [256, 256]
+# Layers whose forward is the same in train and eval mode (unlike dropout or batch norm).
+_MODE_INDEPENDENT_TYPES = (
+    nn.Linear,
+    nn.ReLU,
+    nn.Tanh,
+    nn.Identity,
+    nn.Flatten,
+    nn.Sequential,
+    nn.ModuleList,
+    nn.ModuleDict,
+    FlattenExtractor,
+    CombinedExtractor,
+)
+
+
+def _mode_independent(module: nn.Module) -> bool:
+    """Whether ``module`` itself computes the same in train and eval mode (sb3_stabq's modules all do)."""
+    return isinstance(module, _MODE_INDEPENDENT_TYPES) or type(module).__module__.startswith("sb3_stabq.")
 
 
 class EnsembleCriticPolicy(BasePolicy):
@@ -112,6 +131,7 @@ class EnsembleCriticPolicy(BasePolicy):
         self.actor.optimizer = self.optimizer_class(self.actor.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self.critic = self.make_critic()
         self.critic.optimizer = self.optimizer_class(self.critic.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+        self._mode_dependent = not all(_mode_independent(module) for module in self.modules())
         self.critic_target = None
         if self.use_target_critic:
             self.critic_target = self.make_critic()
@@ -144,8 +164,10 @@ class EnsembleCriticPolicy(BasePolicy):
         return self.actor._predict(observation, deterministic=deterministic)
 
     def set_training_mode(self, mode: bool) -> None:
-        self.actor.set_training_mode(mode)
-        self.critic.set_training_mode(mode)
+        # SB3 switches modes twice per environment step; with no mode-dependent layer that is wasted work.
+        if self._mode_dependent:
+            self.actor.set_training_mode(mode)
+            self.critic.set_training_mode(mode)
         self.training = mode
 
 

@@ -202,11 +202,11 @@ class SACLite(EnsembleCriticAlgorithm):
         beta = self._current_ent_coef()
         if isinstance(self.actor, VQLActor):
             actions, log_prob, z, features = self.actor.sample_with_latent(obs)
-            loss = max_entropy_actor_loss(self.critic(obs, actions), log_prob, beta)
+            loss = max_entropy_actor_loss(self._actor_q(obs, actions), log_prob, beta)
             inference_nll = -self.actor.inference_log_prob(features.detach(), actions.detach(), z.detach()).mean()
             return loss + self.inference_coef * inference_nll, log_prob
         actions, log_prob = self.actor.action_log_prob(obs)
-        return max_entropy_actor_loss(self.critic(obs, actions), log_prob, beta), log_prob
+        return max_entropy_actor_loss(self._actor_q(obs, actions), log_prob, beta), log_prob
 
     def _entropy_step(self, log_prob: th.Tensor) -> th.Tensor:
         """Automatic entropy tuning (one Adam step on log beta); returns the beta used by this actor step."""

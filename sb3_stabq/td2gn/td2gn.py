@@ -160,7 +160,7 @@ class TD2GN(EnsembleCriticAlgorithm):
             critic_loss, q_mean = self._critic_step(data, next_actions)
 
             actions = clipped_noise_action(self.actor(data.observations), self.actor_noise, self.target_noise_clip)
-            actor_loss = actor_q_loss(self.critic(data.observations, actions))
+            actor_loss = actor_q_loss(self._actor_q(data.observations, actions))
             self._optimizer_step(self.actor.optimizer, actor_loss, "actor loss")
             self._update_target()
 

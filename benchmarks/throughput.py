@@ -1,0 +1,251 @@
+"""Training throughput of TD2GN, AQL and SACLite against SB3 (and SBX when installed), side by side.
+
+Every contender trains HalfCheetah-v4 with batch 256, [256, 256] networks and one torch thread (one JAX
+thread for SBX) in a fresh subprocess; the rounds interleave the contenders (A B C ... A B C ...) so that
+a slow phase of the machine hits all of them. Reported: env-steps/s after ``learning_starts`` (median over
+rounds) and ratios; the fp32 FLOP count of one TD2GN update against a matmul rate measured on this machine;
+and a profile of where a TD2GN update spends its time.
+
+    python benchmarks/throughput.py --rounds 3 --steps 3000 --output benchmarks/results/throughput.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ENV_ID = "HalfCheetah-v4"
+OURS = ("td2gn", "aql", "saclite")
+SB3 = ("sb3-td3", "sb3-sac")
+SBX = ("sbx-td3", "sbx-sac")
+ONE_THREAD = {
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    "PYTHONWARNINGS": "ignore",
+}
+
+
+def make_model(name: str, learning_starts: int, compile_mode: str | None = None):
+    """The contender ``name`` with the benchmark's common settings."""
+    common = {"batch_size": 256, "learning_starts": learning_starts, "buffer_size": 1_000_000, "seed": 0, "verbose": 0}
+    arch = {"net_arch": [256, 256]}
+    if name.startswith("sbx-"):
+        import sbx
+
+        return (sbx.TD3 if name == "sbx-td3" else sbx.SAC)("MlpPolicy", ENV_ID, policy_kwargs=arch, **common)
+    if name.startswith("sb3-"):
+        import stable_baselines3 as sb3
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        if name == "sb3-td3":
+            import numpy as np
+
+            noise = NormalActionNoise(np.zeros(6), 0.1 * np.ones(6))
+            return sb3.TD3("MlpPolicy", ENV_ID, policy_kwargs=arch, action_noise=noise, **common)
+        return sb3.SAC("MlpPolicy", ENV_ID, policy_kwargs=arch, **common)
+    import sb3_stabq
+
+    if name == "aql":
+        return sb3_stabq.AQL("MlpPolicy", ENV_ID, asymmetry=0.6, **common)
+    return {"td2gn": sb3_stabq.TD2GN, "saclite": sb3_stabq.SACLite}[name]("MlpPolicy", ENV_ID, **common)
+
+
+def measure(name: str, learning_starts: int, steps: int) -> float:
+    """Env-steps/s of ``steps`` training steps after ``learning_starts`` random steps (run in a subprocess)."""
+    import torch
+
+    torch.set_num_threads(1)
+    model = make_model(name, learning_starts)
+    model.learn(learning_starts + 50)  # warm-up: fill the buffer, first updates (and JIT compilation for SBX)
+    start = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - start)
+
+
+def run_contender(name: str, learning_starts: int, steps: int) -> float:
+    command = [sys.executable, __file__, "--measure", name, "--learning-starts", str(learning_starts), "--steps", str(steps)]
+    result = subprocess.run(command, env={**os.environ, **ONE_THREAD}, capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        raise RuntimeError(f"{name} failed:\n{result.stderr[-2000:]}")
+    return float(json.loads(result.stdout.strip().splitlines()[-1])["steps_per_second"])
+
+
+def td2gn_update_flops(obs_dim: int = 17, action_dim: int = 6, batch: int = 256, width: int = 256, n_critics: int = 2) -> dict:
+    """
+    fp32 FLOPs of the matmuls of one TD2GN gradient step (2 per multiply-add; a backward pass costs twice its
+    forward for weights and inputs, once where only one of the two gradients is needed).
+    """
+
+    def mlp(dims: list[int]) -> int:  # forward FLOPs of one network
+        return sum(2 * batch * a * b for a, b in zip(dims[:-1], dims[1:], strict=True))
+
+    critic = n_critics * mlp([obs_dim + action_dim, width, width, 1])
+    actor = mlp([obs_dim, width, width, action_dim])
+    parts = {
+        "target: actor(s') forward": actor,
+        "target: critic_target(s', a') forward": critic,
+        "critic: forward + backward (weights and inputs)": critic * 3,
+        "actor: actor(s) forward + backward": actor * 3,
+        "actor: critic(s, a) forward + backward (inputs only)": critic * 2,
+    }
+    parts["total"] = sum(parts.values())
+    return parts
+
+
+def matmul_rate(seconds: float = 2.0) -> float:
+    """Sustained fp32 FLOP/s of one thread on the update's main shape, a (2, 256, 256) x (2, 256, 256) bmm."""
+    import torch
+
+    torch.set_num_threads(1)
+    a, b = torch.randn(2, 256, 256), torch.randn(2, 256, 256)
+    for _ in range(20):
+        torch.bmm(a, b)
+    count, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        torch.bmm(a, b)
+        count += 1
+    return count * 2 * 2 * 256**3 / (time.perf_counter() - start)
+
+
+def profile_update(updates: int = 200) -> str:
+    """Top operators by self CPU time over ``updates`` TD2GN gradient steps (torch.profiler)."""
+    import torch
+    from torch.profiler import ProfilerActivity, profile
+
+    torch.set_num_threads(1)
+    model = make_model("td2gn", 1000)
+    model.learn(1100)
+    model.train(gradient_steps=20, batch_size=256)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        model.train(gradient_steps=updates, batch_size=256)
+    return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=18, max_name_column_width=40)
+
+
+def update_rate(updates: int = 300) -> float:
+    """TD2GN gradient steps per second (train() alone, no environment)."""
+    import torch
+
+    torch.set_num_threads(1)
+    model = make_model("td2gn", 1000)
+    model.learn(1100)
+    model.train(gradient_steps=20, batch_size=256)
+    start = time.perf_counter()
+    model.train(gradient_steps=updates, batch_size=256)
+    return updates / (time.perf_counter() - start)
+
+
+def machine() -> str:
+    import torch
+
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = [f"torch {torch.__version__}", f"Python {platform.python_version()}"]
+    try:
+        import jax
+        import sbx
+
+        versions += [f"jax {jax.__version__}", f"sbx {sbx.__version__}"]
+    except ImportError:
+        pass
+    return f"{cpu}, {os.cpu_count()} logical cores; " + ", ".join(versions)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=3000, help="timed env-steps per contender and round")
+    parser.add_argument("--learning-starts", type=int, default=1000)
+    parser.add_argument("--contenders", nargs="*", default=None)
+    parser.add_argument("--output", type=Path, default=None, help="write the markdown report here")
+    parser.add_argument("--measure", default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.measure:
+        print(json.dumps({"steps_per_second": measure(args.measure, args.learning_starts, args.steps)}))
+        return
+
+    try:
+        import sbx  # noqa: F401
+
+        contenders = [*OURS, *SB3, *SBX]
+    except ImportError:
+        contenders = [*OURS, *SB3]
+        print("sbx-rl is not installed (pip install -e '.[bench]'): SBX is left out", file=sys.stderr)
+    contenders = args.contenders or contenders
+    results: dict[str, list[float]] = {name: [] for name in contenders}
+    for round_index in range(args.rounds):
+        for name in contenders:
+            results[name].append(run_contender(name, args.learning_starts, args.steps))
+            print(f"round {round_index + 1}/{args.rounds} {name}: {results[name][-1]:.1f} steps/s", file=sys.stderr, flush=True)
+    median = {name: statistics.median(values) for name, values in results.items()}
+
+    command = "python " + " ".join(["benchmarks/throughput.py", *sys.argv[1:]])
+    lines = [
+        "# Training throughput, HalfCheetah-v4",
+        "",
+        f"Command: `{command}`",
+        "",
+        f"Machine: {machine()}",
+        "",
+        f"Batch 256, [256, 256] networks, one thread; {args.steps} timed env-steps after {args.learning_starts} random ones"
+        f" (+50 warm-up), {args.rounds} interleaved rounds, each contender in a fresh process. SB3 TD3 with"
+        " Gaussian exploration noise 0.1, its defaults otherwise (policy_delay 2); TD2GN/AQL/SACLite with their defaults.",
+        "",
+        "| contender | steps/s (median) | rounds |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {name} | {median[name]:.1f} | {', '.join(f'{v:.1f}' for v in results[name])} |" for name in contenders]
+    lines += ["", "| ratio | measured | target |", "|---|---|---|"]
+    targets = [("td2gn", "sb3-td3", 1.3), ("td2gn", "sbx-td3", 1.0), ("saclite", "sb3-sac", 1.3), ("aql", "sb3-td3", None)]
+    for ours, theirs, target in targets:
+        if ours in median and theirs in median:
+            ratio = median[ours] / median[theirs]
+            verdict = "" if target is None else (" (met)" if ratio >= target else " (**missed**)")
+            lines.append(f"| {ours} / {theirs} | {ratio:.2f} | {'' if target is None else f'>= {target}'}{verdict} |")
+
+    flops = td2gn_update_flops()
+    rate = matmul_rate()
+    updates_per_second = update_rate()
+    bound_ms = 1e3 * flops["total"] / rate
+    lines += [
+        "",
+        "## One TD2GN update against the matmul bound",
+        "",
+        "| part | fp32 MFLOP |",
+        "|---|---|",
+        *[f"| {part} | {value / 1e6:.1f} |" for part, value in flops.items()],
+        "",
+        f"Measured matmul rate (one thread, (2,256,256) bmm): {rate / 1e9:.1f} GFLOP/s, so the bound is {bound_ms:.2f} ms"
+        f" per update ({1e3 / bound_ms:.0f} updates/s).",
+        f"Measured: {updates_per_second:.0f} TD2GN updates/s without the environment ({1e3 / updates_per_second:.2f} ms),"
+        f" achieved / bound = {updates_per_second / (1e3 / bound_ms):.2f}.",
+        "",
+        "## Where a TD2GN update spends its time (torch.profiler, 200 updates)",
+        "",
+        "```",
+        profile_update(),
+        "```",
+    ]
+    report = "\n".join(lines) + "\n"
+    print(report)
+    if args.output:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        args.output.write_text(report)
+
+
+if __name__ == "__main__":
+    main()
