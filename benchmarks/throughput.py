@@ -12,6 +12,7 @@ and a profile of where a TD2GN update spends its time.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -86,7 +87,7 @@ def td2gn_update_flops(obs_dim: int = 17, action_dim: int = 6, batch: int = 256,
     """
 
     def mlp(dims: list[int]) -> int:  # forward FLOPs of one network
-        return sum(2 * batch * a * b for a, b in zip(dims[:-1], dims[1:], strict=True))
+        return sum(2 * batch * a * b for a, b in itertools.pairwise(dims))
 
     critic = n_critics * mlp([obs_dim + action_dim, width, width, 1])
     actor = mlp([obs_dim, width, width, action_dim])
@@ -190,7 +191,9 @@ def main() -> None:
     for round_index in range(args.rounds):
         for name in contenders:
             results[name].append(run_contender(name, args.learning_starts, args.steps))
-            print(f"round {round_index + 1}/{args.rounds} {name}: {results[name][-1]:.1f} steps/s", file=sys.stderr, flush=True)
+            print(
+                f"round {round_index + 1}/{args.rounds} {name}: {results[name][-1]:.1f} steps/s", file=sys.stderr, flush=True
+            )
     median = {name: statistics.median(values) for name, values in results.items()}
 
     command = "python " + " ".join(["benchmarks/throughput.py", *sys.argv[1:]])

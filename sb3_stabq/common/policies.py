@@ -89,6 +89,9 @@ class EnsembleCriticPolicy(BasePolicy):
         residual_widths: tuple[int, int] = RESIDUAL_WIDTHS,
         use_target_critic: bool = True,
     ) -> None:
+        if optimizer_class in (th.optim.Adam, th.optim.AdamW):
+            # One multi-tensor kernel per update instead of a Python loop over parameters (same formula).
+            optimizer_kwargs = {"foreach": True, **(optimizer_kwargs or {})}
         super().__init__(
             observation_space,
             action_space,
