@@ -144,6 +144,31 @@ def update_rate(updates: int = 300) -> float:
     return updates / (time.perf_counter() - start)
 
 
+def compile_comparison(updates: int = 300) -> tuple[float, float, float]:
+    """
+    TD2GN updates/s eager and with ``torch.compile`` on the critic, target critic and actor networks (the
+    update's tensor work), and the seconds the first compiled updates took. Decides whether compile pays.
+    """
+    import torch
+
+    torch.set_num_threads(1)
+    model = make_model("td2gn", 1000)
+    model.learn(1100)
+    model.train(gradient_steps=20, batch_size=256)
+    start = time.perf_counter()
+    model.train(gradient_steps=updates, batch_size=256)
+    eager = updates / (time.perf_counter() - start)
+    networks = [model.critic.q_net, model.actor.latent, *([model.critic_target.q_net] if model.critic_target else [])]
+    for network in networks:
+        network.forward = torch.compile(network.forward, dynamic=False)
+    start = time.perf_counter()
+    model.train(gradient_steps=5, batch_size=256)
+    compile_seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    model.train(gradient_steps=updates, batch_size=256)
+    return eager, updates / (time.perf_counter() - start), compile_seconds
+
+
 def machine() -> str:
     import torch
 
@@ -224,6 +249,7 @@ def main() -> None:
     rate = matmul_rate()
     updates_per_second = update_rate()
     bound_ms = 1e3 * flops["total"] / rate
+    eager, compiled, compile_seconds = compile_comparison()
     lines += [
         "",
         "## One TD2GN update against the matmul bound",
@@ -236,6 +262,12 @@ def main() -> None:
         f" per update ({1e3 / bound_ms:.0f} updates/s).",
         f"Measured: {updates_per_second:.0f} TD2GN updates/s without the environment ({1e3 / updates_per_second:.2f} ms),"
         f" achieved / bound = {updates_per_second / (1e3 / bound_ms):.2f}.",
+        "",
+        "## torch.compile",
+        "",
+        f"TD2GN updates/s without the environment: eager {eager:.0f}, with `torch.compile` on the critic, target critic"
+        f" and actor networks {compiled:.0f} (after {compile_seconds:.0f} s of compilation)."
+        + (" It pays: worth an opt-in." if compiled > 1.05 * eager else " It does not pay on this CPU, so it is not offered."),
         "",
         "## Where a TD2GN update spends its time (torch.profiler, 200 updates)",
         "",
