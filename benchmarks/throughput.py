@@ -117,15 +117,29 @@ def matmul_rate(seconds: float = 2.0) -> float:
     return count * 2 * 2 * 256**3 / (time.perf_counter() - start)
 
 
-def profile_update(updates: int = 200) -> str:
-    """Top operators by self CPU time over ``updates`` TD2GN gradient steps (torch.profiler)."""
+def warm_td2gn():
+    """A TD2GN model on HalfCheetah with a filled buffer and its first updates done (one torch thread)."""
     import torch
-    from torch.profiler import ProfilerActivity, profile
 
     torch.set_num_threads(1)
     model = make_model("td2gn", 1000)
     model.learn(1100)
     model.train(gradient_steps=20, batch_size=256)
+    return model
+
+
+def timed_updates(model, updates: int) -> float:
+    """Gradient steps per second of ``model.train`` (no environment)."""
+    start = time.perf_counter()
+    model.train(gradient_steps=updates, batch_size=256)
+    return updates / (time.perf_counter() - start)
+
+
+def profile_update(updates: int = 200) -> str:
+    """Top operators by self CPU time over ``updates`` TD2GN gradient steps (torch.profiler)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    model = warm_td2gn()
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         model.train(gradient_steps=updates, batch_size=256)
     return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=18, max_name_column_width=40)
@@ -133,15 +147,8 @@ def profile_update(updates: int = 200) -> str:
 
 def update_rate(updates: int = 300) -> float:
     """TD2GN gradient steps per second (train() alone, no environment)."""
-    import torch
 
-    torch.set_num_threads(1)
-    model = make_model("td2gn", 1000)
-    model.learn(1100)
-    model.train(gradient_steps=20, batch_size=256)
-    start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=256)
-    return updates / (time.perf_counter() - start)
+    return timed_updates(warm_td2gn(), updates)
 
 
 def compile_comparison(updates: int = 300) -> tuple[float, float, float]:
@@ -151,22 +158,15 @@ def compile_comparison(updates: int = 300) -> tuple[float, float, float]:
     """
     import torch
 
-    torch.set_num_threads(1)
-    model = make_model("td2gn", 1000)
-    model.learn(1100)
-    model.train(gradient_steps=20, batch_size=256)
-    start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=256)
-    eager = updates / (time.perf_counter() - start)
+    model = warm_td2gn()
+    eager = timed_updates(model, updates)
     networks = [model.critic.q_net, model.actor.latent, *([model.critic_target.q_net] if model.critic_target else [])]
     for network in networks:
         network.forward = torch.compile(network.forward, dynamic=False)
     start = time.perf_counter()
     model.train(gradient_steps=5, batch_size=256)
     compile_seconds = time.perf_counter() - start
-    start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=256)
-    return eager, updates / (time.perf_counter() - start), compile_seconds
+    return eager, timed_updates(model, updates), compile_seconds
 
 
 def machine() -> str:
@@ -267,7 +267,11 @@ def main() -> None:
         "",
         f"TD2GN updates/s without the environment: eager {eager:.0f}, with `torch.compile` on the critic, target critic"
         f" and actor networks {compiled:.0f} (after {compile_seconds:.0f} s of compilation)."
-        + (" It pays: worth an opt-in." if compiled > 1.05 * eager else " It does not pay on this CPU, so it is not offered."),
+        + (
+            " More than 10% faster: worth an opt-in."
+            if compiled > 1.1 * eager
+            else " Not 10% faster, within the run-to-run spread of the rounds above: not offered as an option."
+        ),
         "",
         "## Where a TD2GN update spends its time (torch.profiler, 200 updates)",
         "",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from abc import abstractmethod
 from typing import Any
 
 import torch as th
@@ -17,6 +16,7 @@ from stable_baselines3.common.torch_layers import (
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
+from sb3_stabq.common.actors import MlpActorBase
 from sb3_stabq.common.critics import EnsembleCritic, check_critic_config
 from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, CriticArch
 from sb3_stabq.common.layers import NormType
@@ -44,9 +44,8 @@ def _mode_independent(module: nn.Module) -> bool:
 
 class EnsembleCriticPolicy(BasePolicy):
     """
-    An actor (built by the subclass in :meth:`make_actor`) and an :class:`EnsembleCritic`, with an EMA target
-    copy of the critic when ``use_target_critic`` (the algorithm sets it from ``tau < 1``). A subclass stores
-    its actor's options before calling ``super().__init__``, which builds the networks.
+    An actor (of the subclass's ``actor_class``) and an :class:`EnsembleCritic`, with an EMA target copy of the
+    critic when ``use_target_critic`` (the algorithm sets it from ``tau < 1``).
 
     :param observation_space: observation space
     :param action_space: action space
@@ -64,9 +63,12 @@ class EnsembleCriticPolicy(BasePolicy):
     :param n_blocks: residual blocks
     :param residual_widths: (inner, block) widths of a residual block
     :param use_target_critic: keep an EMA copy of the critic for the TD target (set by the algorithm from tau)
+    :param actor_norm: normalization of the actor's hidden layers (``None`` by default, as in the thesis)
+    :param actor_kwargs: further arguments of ``actor_class`` (``n_flow_layers`` for CNF, ``latent_dim`` for VQL)
     """
 
-    actor: BasePolicy
+    actor_class: type[MlpActorBase]
+    actor: MlpActorBase
     critic: EnsembleCritic
     critic_target: EnsembleCritic | None
 
@@ -88,6 +90,8 @@ class EnsembleCriticPolicy(BasePolicy):
         n_blocks: int = 1,
         residual_widths: tuple[int, int] = RESIDUAL_WIDTHS,
         use_target_critic: bool = True,
+        actor_norm: NormType = None,
+        actor_kwargs: dict[str, Any] | None = None,
     ) -> None:
         if optimizer_class in (th.optim.Adam, th.optim.AdamW):
             # One multi-tensor kernel per update instead of a Python loop over parameters (same formula).
@@ -107,6 +111,8 @@ class EnsembleCriticPolicy(BasePolicy):
         self.actor_arch, critic_net_arch = get_actor_critic_arch(self.net_arch)
         self.norm_groups = norm_groups
         self.use_target_critic = use_target_critic
+        self.actor_norm = actor_norm
+        self.actor_kwargs = actor_kwargs or {}
         self.critic_kwargs: dict[str, Any] = {
             "observation_space": self.observation_space,
             "action_space": self.action_space,
@@ -121,9 +127,20 @@ class EnsembleCriticPolicy(BasePolicy):
         }
         self._build(lr_schedule)
 
-    @abstractmethod
-    def make_actor(self) -> BasePolicy:
-        """Build the actor (with its own features extractor)."""
+    def make_actor(self) -> MlpActorBase:
+        """Build the actor, with its own features extractor."""
+        actor_kwargs = self._update_features_extractor(
+            {
+                "observation_space": self.observation_space,
+                "action_space": self.action_space,
+                "net_arch": self.actor_arch,
+                "actor_norm": self.actor_norm,
+                "norm_groups": self.norm_groups,
+                "normalize_images": self.normalize_images,
+                **self.actor_kwargs,
+            }
+        )
+        return self.actor_class(**actor_kwargs).to(self.device)
 
     def make_critic(self) -> EnsembleCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, None)
@@ -153,6 +170,8 @@ class EnsembleCriticPolicy(BasePolicy):
             features_extractor_class=self.features_extractor_class,
             features_extractor_kwargs=self.features_extractor_kwargs,
             use_target_critic=self.use_target_critic,
+            actor_norm=self.actor_norm,
+            actor_kwargs=self.actor_kwargs,
             **{
                 key: critic_kwargs[key]
                 for key in ("n_critics", "critic_norm", "norm_groups", "critic_arch", "n_blocks", "residual_widths")

@@ -24,7 +24,7 @@ from sb3_stabq.common.distributions import (
     tanh_log_abs_det_jacobian,
 )
 from sb3_stabq.common.flows import ConditionalRealNVP
-from sb3_stabq.common.layers import NormType, normalized_mlp, orthogonal_linear
+from sb3_stabq.common.layers import normalized_mlp, orthogonal_linear
 from sb3_stabq.common.policies import EnsembleCriticPolicy, MultiInputMixin
 
 
@@ -207,41 +207,13 @@ class VQLActor(StochasticActor):
 
 class SACLitePolicy(EnsembleCriticPolicy):
     """
-    SACLite's actor (``actor_class``) and normalized critic ensemble. Every argument of
-    :class:`~sb3_stabq.common.policies.EnsembleCriticPolicy`, plus:
-
-    :param actor_norm: normalization of the actor's hidden layers (``None`` by default)
-    :param actor_kwargs: extra arguments of the actor (``n_flow_layers`` for CNF, ``latent_dim`` for VQL)
+    SACLite's actor (``actor_class``, the squashed Gaussian here) and normalized critic ensemble; the arguments
+    are those of :class:`~sb3_stabq.common.policies.EnsembleCriticPolicy` (``actor_norm``, and ``actor_kwargs``
+    such as ``n_flow_layers`` for CNF or ``latent_dim`` for VQL).
     """
 
-    actor: StochasticActor
     actor_class: type[StochasticActor] = SquashedGaussianActor
-
-    def __init__(
-        self, *args: Any, actor_norm: NormType = None, actor_kwargs: dict[str, Any] | None = None, **kwargs: Any
-    ) -> None:
-        self.actor_norm = actor_norm  # read by make_actor() during the base class's __init__
-        self.actor_kwargs = actor_kwargs or {}
-        super().__init__(*args, **kwargs)
-
-    def make_actor(self) -> StochasticActor:
-        actor_kwargs = self._update_features_extractor(
-            {
-                "observation_space": self.observation_space,
-                "action_space": self.action_space,
-                "net_arch": self.actor_arch,
-                "actor_norm": self.actor_norm,
-                "norm_groups": self.norm_groups,
-                "normalize_images": self.normalize_images,
-                **self.actor_kwargs,
-            }
-        )
-        return self.actor_class(**actor_kwargs).to(self.device)
-
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data.update(actor_norm=self.actor_norm, actor_kwargs=self.actor_kwargs)
-        return data
+    actor: StochasticActor
 
 
 class CNFPolicy(SACLitePolicy):

@@ -8,7 +8,7 @@ import torch as th
 from stable_baselines3.common.type_aliases import PyTorchObs
 
 from sb3_stabq.common.actors import MlpActorBase
-from sb3_stabq.common.layers import NormType, orthogonal_linear
+from sb3_stabq.common.layers import orthogonal_linear
 from sb3_stabq.common.policies import EnsembleCriticPolicy, MultiInputMixin
 
 
@@ -34,34 +34,12 @@ class DeterministicActor(MlpActorBase):
 
 class TD2GNPolicy(EnsembleCriticPolicy):
     """
-    Actor and normalized critic ensemble of TD2GN. Every argument of :class:`EnsembleCriticPolicy`, plus:
-
-    :param actor_norm: normalization of the actor's hidden layers (``None`` by default, as in the thesis)
+    The deterministic actor and the normalized critic ensemble of TD2GN; the arguments are those of
+    :class:`~sb3_stabq.common.policies.EnsembleCriticPolicy` (``actor_norm`` for the actor's hidden layers).
     """
 
+    actor_class = DeterministicActor
     actor: DeterministicActor
-
-    def __init__(self, *args: Any, actor_norm: NormType = None, **kwargs: Any) -> None:
-        self.actor_norm = actor_norm  # read by make_actor() during the base class's __init__
-        super().__init__(*args, **kwargs)
-
-    def make_actor(self) -> DeterministicActor:
-        actor_kwargs = self._update_features_extractor(
-            {
-                "observation_space": self.observation_space,
-                "action_space": self.action_space,
-                "net_arch": self.actor_arch,
-                "actor_norm": self.actor_norm,
-                "norm_groups": self.norm_groups,
-                "normalize_images": self.normalize_images,
-            }
-        )
-        return DeterministicActor(**actor_kwargs).to(self.device)
-
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data.update(actor_norm=self.actor_norm)
-        return data
 
 
 MlpPolicy = TD2GNPolicy
