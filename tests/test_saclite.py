@@ -61,8 +61,9 @@ def _integral_of_density(actor, obs: th.Tensor, action_dim: int) -> float:
 @pytest.mark.parametrize("steps", [0, 400], ids=["init", "trained"])
 def test_density_integrates_to_one(policy, action_dim, steps):
     actor = _float64(copy.deepcopy(_trained_once(policy, action_dim, steps).actor))
-    for obs in _obs():
-        assert _integral_of_density(actor, obs[None], action_dim) == pytest.approx(1.0, abs=0.02)
+    integrals = [_integral_of_density(actor, obs[None], action_dim) for obs in _obs()]
+    print(f"{policy} d={action_dim} after {steps} steps: integrals {[round(value, 5) for value in integrals]}")
+    assert integrals == pytest.approx([1.0] * len(integrals), abs=0.02)
 
 
 def test_trained_flow_is_not_a_plain_gaussian():
