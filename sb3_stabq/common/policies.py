@@ -17,7 +17,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_stabq.common.actors import MlpActorBase
-from sb3_stabq.common.critics import EnsembleCritic, check_critic_config
+from sb3_stabq.common.critics import EnsembleCritic
 from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, CriticArch
 from sb3_stabq.common.layers import NormType
 
@@ -106,7 +106,6 @@ class EnsembleCriticPolicy(BasePolicy):
             squash_output=True,
             normalize_images=normalize_images,
         )
-        check_critic_config(n_critics, critic_norm, critic_arch)
         self.net_arch = DEFAULT_NET_ARCH if net_arch is None else net_arch
         self.actor_arch, critic_net_arch = get_actor_critic_arch(self.net_arch)
         self.norm_groups = norm_groups

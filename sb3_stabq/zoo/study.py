@@ -8,7 +8,7 @@ from typing import Any
 
 import yaml
 
-from sb3_stabq.zoo import hyperparams_file
+from sb3_stabq.zoo import ZOO_ALGOS, hyperparams_file
 
 
 def open_storage(storage: str) -> Any:
@@ -58,12 +58,9 @@ def best_params_main(argv: Sequence[str]) -> None:
         "--storage", required=True, help="as given to rl_zoo3 --storage (sqlite:///x.db, x.log, postgresql://...)"
     )
     parser.add_argument("--study-name", required=True)
-    parser.add_argument("--algo", required=True, choices=sorted(CONVERTER_NAMES))
+    parser.add_argument("--algo", required=True, choices=sorted(ZOO_ALGOS))
     parser.add_argument("--env", required=True)
     args = parser.parse_args(argv)
     entry = best_params_entry(args.storage, args.study_name, args.algo, args.env)
     print(f"# best trial of study {args.study_name!r}; paste into hyperparams/{args.algo}.yml")
     print(yaml.safe_dump(entry, sort_keys=False), end="")
-
-
-CONVERTER_NAMES = ("td2gn", "aql", "saclite")
