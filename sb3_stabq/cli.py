@@ -1,8 +1,14 @@
-"""The ``sb3-stabq`` command. ``sb3-stabq demo`` trains an agent briefly and prints its evaluated return."""
+"""The ``sb3-stabq`` command.
+
+``sb3-stabq demo`` trains an agent briefly and prints its evaluated return; ``sb3-stabq bench SUITE.yml`` runs a
+benchmark suite (``zoo_configs/``) as RL Zoo training runs and writes its report; ``sb3-stabq report RESULTS``
+rewrites the report of a results folder.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 
 ALGORITHMS = ("td2gn", "aql", "saclite")
@@ -30,6 +36,32 @@ def demo(algo: str, env_id: str, timesteps: int, seed: int, learning_starts: int
     return float(mean_return)  # type: ignore[arg-type]
 
 
+def bench(suite_path: str, results: str | None, jobs: int, shard_text: str, dry_run: bool, report: bool) -> int:
+    """Run a suite (or one shard of it); write the report once every run of the suite is finished."""
+    from sb3_stabq.bench.aggregate import write_report
+    from sb3_stabq.bench.runner import is_done, run_suite, train_command
+    from sb3_stabq.bench.suite import load_suite, parse_shard, shard
+    from sb3_stabq.zoo import register
+
+    register()
+    import rl_zoo3.utils
+
+    suite = load_suite(suite_path, known_algos=set(rl_zoo3.utils.ALGOS))
+    folder = results or f"results/{suite.name}"
+    runs = shard(suite.runs(), *parse_shard(shard_text))
+    if dry_run:
+        for run in runs:
+            state = "done" if is_done(run, folder) else "todo"
+            print(f"{state}  {run.key}: {' '.join(train_command(run, suite, folder))}")
+        return 0
+    failed = run_suite(suite, folder, runs, jobs, argv=sys.argv)
+    if report and all(is_done(run, folder) for run in suite.runs()):
+        print(f"report: {write_report(folder)}")
+    elif report:
+        print(f"report not written: runs of {suite.name} are still missing (other shards?); `sb3-stabq report {folder}` later")
+    return 1 if failed else 0
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="sb3-stabq", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -40,9 +72,31 @@ def main(argv: Sequence[str] | None = None) -> None:
     demo_parser.add_argument("--learning-starts", type=int, default=1_000)
     demo_parser.add_argument("--asymmetry", type=float, default=None, help="alpha of the critic loss (AQL default 0.6)")
     demo_parser.add_argument("--seed", type=int, default=0)
+    bench_parser = commands.add_parser("bench", help="run a benchmark suite (zoo_configs/*.yml) as RL Zoo training runs")
+    bench_parser.add_argument("suite", help="the suite's YAML file")
+    bench_parser.add_argument("--results", default=None, help="results folder (default results/SUITE_NAME), shareable")
+    bench_parser.add_argument("--jobs", type=int, default=1, help="runs trained at a time (one torch thread each)")
+    bench_parser.add_argument("--shard", default="1/1", help="i/N: run every N-th run starting at the i-th")
+    bench_parser.add_argument("--dry-run", action="store_true", help="list the runs and their zoo commands")
+    bench_parser.add_argument("--no-report", action="store_true", help="do not write the report at the end")
+    report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")
+    report_parser.add_argument("results", help="a results folder written by `sb3-stabq bench`")
+    report_parser.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
     args = parser.parse_args(argv)
     if args.command == "demo":
         demo(args.algo, args.env, args.timesteps, args.seed, args.learning_starts, args.asymmetry)
+    elif args.command == "bench":
+        from sb3_stabq.bench.suite import SuiteError
+
+        try:
+            code = bench(args.suite, args.results, args.jobs, args.shard, args.dry_run, not args.no_report)
+        except SuiteError as error:
+            parser.exit(2, f"sb3-stabq bench: error: {error}\n")
+        sys.exit(code)
+    elif args.command == "report":
+        from sb3_stabq.bench.aggregate import write_report
+
+        print(write_report(args.results, reps=args.reps))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,228 @@
+"""Run a suite as RL Zoo training runs: several at a time, resumable, shardable over a shared results folder.
+
+Layout of a results folder::
+
+    suite.yml                      the suite it holds (a different suite is refused)
+    commands.txt, machine.json     every invocation (command line, host, date) and the machine
+    runs/ENV/LABEL/seed_S/         the zoo's log folder: ALGO/ENV_1/evaluations.npz, monitor, config, model
+    runs/ENV/LABEL/seed_S/run.json written last: the run is finished (never redone)
+    zoo/LABEL/ALGO/ENV_S           links to the runs in the layout of the zoo's plots:
+                                   rl_zoo3 all_plots -a ALGO -e ENV -f zoo/LABEL ... -o scores.pkl
+    logs/ENV__LABEL__seed_S.log    the zoo's output, every attempt appended
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import datetime
+import fcntl
+import json
+import os
+import platform
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from sb3_stabq.bench.suite import Run, Suite, SuiteError
+
+DONE_FILE = "run.json"
+
+
+def zoo_hyperparams_entry(algo: str, env: str) -> dict[str, Any] | None:
+    """The zoo YAML entry ``rl_zoo3 train --algo ALGO --env ENV`` reads (ours for our algorithms), or ``None``."""
+    import rl_zoo3
+
+    from sb3_stabq.zoo import ZOO_ALGOS, hyperparams_file
+
+    path = hyperparams_file(algo) if algo in ZOO_ALGOS else Path(rl_zoo3.__file__).parent / "hyperparams" / f"{algo}.yml"
+    if not path.exists():
+        return None
+    entries = yaml.load(path.read_text(), Loader=yaml.UnsafeLoader) or {}
+    return entries.get(env)
+
+
+def check_runnable(suite: Suite) -> None:
+    """Every environment is registered and every (algorithm, environment) has a zoo YAML entry."""
+    import gymnasium as gym
+
+    from sb3_stabq.zoo import register
+
+    register()
+    for env in suite.envs:
+        if env not in gym.registry:
+            raise SuiteError(f"{suite.name}: environment {env!r} is not registered; install its extra or fix the id")
+    for label, (algo, _) in suite.algorithms.items():
+        for env in suite.envs:
+            if zoo_hyperparams_entry(algo, env) is None:
+                raise SuiteError(
+                    f"{suite.name}: no RL Zoo hyperparameters for {algo} on {env} (algorithm {label}); "
+                    f"add an entry to {algo}.yml or remove the pair from the suite"
+                )
+
+
+def train_command(run: Run, suite: Suite, results: str | os.PathLike) -> list[str]:
+    """``python -m sb3_stabq.zoo train ...`` for one run (the zoo's CLI with our algorithms registered)."""
+    hyperparams = dict(run.hyperparams)
+    if suite.q_overestimation is not None:
+        wrapper = hyperparams.get("env_wrapper", (zoo_hyperparams_entry(run.algo, run.env) or {}).get("env_wrapper"))
+        kwargs = {**suite.q_overestimation, "log_path": str(run.directory(results)), "env_wrapper": wrapper}
+        hyperparams["callback"] = [{"sb3_stabq.common.callbacks.QOverestimationCallback": kwargs}]
+    command = [
+        sys.executable, "-m", "sb3_stabq.zoo", "train",
+        "--algo", run.algo, "--env", run.env, "--seed", str(run.seed),
+        "-n", str(suite.n_timesteps), "--eval-freq", str(suite.eval_freq), "--eval-episodes", str(suite.eval_episodes),
+        "-f", str(run.directory(results)), "--num-threads", "1",
+    ]  # fmt: skip
+    if hyperparams:
+        command += ["-params", *(f"{key}:{value!r}" for key, value in hyperparams.items())]
+    return command
+
+
+def evaluations_file(run_dir: Path) -> Path | None:
+    found = sorted(run_dir.glob("*/*/evaluations.npz"))
+    return found[0] if found else None
+
+
+def is_done(run: Run, results: str | os.PathLike) -> bool:
+    return (run.directory(results) / DONE_FILE).exists()
+
+
+@contextmanager
+def _claim(run_dir: Path) -> Iterator[bool]:
+    """An exclusive lock on ``run_dir.lock`` (released when the process dies, so a crash never blocks a rerun)."""
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(run_dir.with_name(run_dir.name + ".lock"), "w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def execute(run: Run, suite: Suite, results: str | os.PathLike) -> dict[str, Any]:
+    """Train one run unless it is finished or being trained elsewhere; an unfinished folder is started afresh."""
+    run_dir = run.directory(results)
+    with _claim(run_dir) as claimed:
+        if not claimed:
+            return {"status": "busy"}
+        if is_done(run, results):
+            return {"status": "skipped"}
+        restarted = run_dir.exists()
+        if restarted:
+            shutil.rmtree(run_dir)
+        command = train_command(run, suite, results)
+        log_path = Path(results) / "logs" / f"{run.env.replace('/', '_')}__{run.label}__seed_{run.seed}.log"
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        start = time.time()
+        with open(log_path, "a") as log:
+            log.write(f"\n=== {datetime.datetime.now().isoformat(timespec='seconds')} {socket.gethostname()}: {command}\n")
+            log.flush()
+            environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+            returncode = subprocess.run(command, stdout=log, stderr=subprocess.STDOUT, env=environment).returncode
+        wall_s = time.time() - start
+        evaluations = evaluations_file(run_dir)
+        if returncode != 0 or evaluations is None:
+            return {"status": "failed", "returncode": returncode, "log": str(log_path), "restarted": restarted}
+        with np.load(evaluations) as data:
+            final = float(np.mean(data["results"][-1]))
+        record = {
+            "label": run.label, "algo": run.algo, "env": run.env, "seed": run.seed, "command": command,
+            "wall_s": round(wall_s, 1), "final_score": final, "evaluations": str(evaluations.relative_to(run_dir)),
+            "host": socket.gethostname(), "finished": datetime.datetime.now().isoformat(timespec="seconds"),
+        }  # fmt: skip
+        (run_dir / DONE_FILE).write_text(json.dumps(record, indent=1))
+        _link_for_zoo_plots(run, results, evaluations.parent)
+        return {"status": "done", "restarted": restarted, **record}
+
+
+def _link_for_zoo_plots(run: Run, results: str | os.PathLike, zoo_run: Path) -> None:
+    """``zoo/LABEL/ALGO/ENV_SEED`` -> the run's zoo folder: one folder per label with every seed inside, as
+    ``rl_zoo3 all_plots -f`` expects (the zoo itself numbers runs in start order, which cannot name a seed)."""
+    env_name = zoo_run.name.rsplit("_", 1)[0]
+    link = Path(results) / "zoo" / run.label / run.algo / f"{env_name}_{run.seed}"
+    link.parent.mkdir(parents=True, exist_ok=True)
+    if link.is_symlink():
+        link.unlink()
+    link.symlink_to(os.path.relpath(zoo_run, link.parent))
+
+
+def machine_description() -> dict[str, Any]:
+    import stable_baselines3
+    import torch
+
+    cpu = platform.processor()
+    if Path("/proc/cpuinfo").exists():
+        names = [
+            line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if "model name" in line
+        ]
+        cpu = names[0] if names else cpu
+    return {
+        "host": socket.gethostname(), "cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
+        "python": platform.python_version(), "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
+    }  # fmt: skip
+
+
+def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -> None:
+    """Create or reopen the results folder; refuse one that holds another suite (its runs would be mixed up)."""
+    folder = Path(results)
+    folder.mkdir(parents=True, exist_ok=True)
+    stored = folder / "suite.yml"
+    if stored.exists() and stored.read_text() != suite.source:
+        raise SuiteError(
+            f"{folder} holds the results of a different suite (see {stored}); pass another --results folder, "
+            "or move that one away to start over"
+        )
+    stored.write_text(suite.source)
+    (folder / "machine.json").write_text(json.dumps(machine_description(), indent=1))
+    with open(folder / "commands.txt", "a") as commands:
+        stamp = datetime.datetime.now().isoformat(timespec="seconds")
+        commands.write(f"{stamp} {socket.gethostname()}: {' '.join([Path(argv[0]).name, *argv[1:]])}\n")
+
+
+def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: int = 1, argv: list[str] | None = None) -> int:
+    """Train ``runs`` (a shard of the suite) ``jobs`` at a time with a progress bar; return the number that failed."""
+    if jobs < 1:
+        raise SuiteError(f"--jobs must be >= 1, got {jobs}")
+    check_runnable(suite)
+    prepare_results(suite, results, argv or sys.argv)
+    pending = [run for run in runs if not is_done(run, results)]
+    for run in runs:
+        if run not in pending:
+            zoo_run = evaluations_file(run.directory(results))
+            if zoo_run is not None:
+                _link_for_zoo_plots(run, results, zoo_run.parent)
+    failed = 0
+    with (
+        tqdm(total=len(runs), initial=len(runs) - len(pending), desc=suite.name, unit="run") as progress,
+        concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool,
+    ):
+        futures = {pool.submit(execute, run, suite, results): run for run in pending}
+        for future in concurrent.futures.as_completed(futures):
+            run, outcome = futures[future], future.result()
+            status = outcome["status"]
+            if status == "done":
+                again = " (restarted an interrupted run)" if outcome["restarted"] else ""
+                progress.write(
+                    f"done    {run.key}: final score {outcome['final_score']:.2f} in {outcome['wall_s']:.0f} s{again}"
+                )
+            elif status == "failed":
+                failed += 1
+                progress.write(f"FAILED  {run.key}: exit code {outcome['returncode']}, see {outcome['log']}")
+            elif status == "busy":
+                progress.write(f"busy    {run.key}: another process is training it; left to that process")
+            progress.update()
+    return failed

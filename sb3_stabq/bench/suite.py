@@ -1,0 +1,194 @@
+"""Benchmark suites: which algorithms (with their variants) x environments x seeds, at which budget.
+
+A suite is a YAML file (see ``zoo_configs/``)::
+
+    name: navigation
+    envs: [Navigation2D-v0, Navigation10D-v0]
+    seeds: 3                      # or a list: [0, 1, 2]
+    budget: {n_timesteps: 10000, eval_freq: 2000, eval_episodes: 10}
+    hyperparams: {learning_starts: 1000}        # optional, for every algorithm
+    q_overestimation: {eval_freq: 2000, n_eval_episodes: 3}   # optional diagnostic
+    score_bounds: {Navigation2D-v0: [-1, 1]}    # optional, for normalizing across environments
+    algorithms:
+      TD2: {algo: td2gn, hyperparams: {policy_kwargs: "dict(critic_norm=None)"}}
+      TD2GN: {algo: td2gn}
+
+Every (algorithm label, environment, seed) is one RL Zoo training run; ``hyperparams`` entries override the
+algorithm's zoo YAML entry for that environment, as ``rl_zoo3 train -params`` does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+SUITE_KEYS = {"name", "envs", "seeds", "budget", "hyperparams", "algorithms", "q_overestimation", "score_bounds"}
+BUDGET_KEYS = {"n_timesteps", "eval_freq", "eval_episodes"}
+ALGORITHM_KEYS = {"algo", "hyperparams"}
+Q_KEYS = {"eval_freq", "n_eval_episodes"}
+
+
+class SuiteError(ValueError):
+    """A suite file that cannot be run; the message says what to change."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One RL Zoo training run of a suite."""
+
+    label: str
+    algo: str
+    env: str
+    seed: int
+    hyperparams: dict[str, Any]
+
+    @property
+    def key(self) -> str:
+        return f"{self.label}/{self.env}/seed {self.seed}"
+
+    def directory(self, results: str | os.PathLike) -> Path:
+        """``results/runs/ENV/LABEL/seed_SEED``: the zoo's log folder for this run."""
+        return Path(results) / "runs" / self.env.replace("/", "_") / self.label / f"seed_{self.seed}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Suite:
+    name: str
+    envs: list[str]
+    seeds: list[int]
+    n_timesteps: int
+    eval_freq: int
+    eval_episodes: int
+    algorithms: dict[str, tuple[str, dict[str, Any]]]
+    q_overestimation: dict[str, int] | None
+    score_bounds: dict[str, tuple[float, float]]
+    source: str
+
+    @property
+    def labels(self) -> list[str]:
+        return list(self.algorithms)
+
+    def runs(self) -> list[Run]:
+        """Every run, environment-major then seed then label, so that an interrupted suite has whole seeds."""
+        return [
+            Run(label, algo, env, seed, hyperparams)
+            for env in self.envs
+            for seed in self.seeds
+            for label, (algo, hyperparams) in self.algorithms.items()
+        ]
+
+
+def _mapping(value: Any, where: str, allowed: set[str], path: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise SuiteError(f"{path}: {where} must be a mapping, got {value!r}")
+    unknown = set(value) - allowed
+    if unknown:
+        raise SuiteError(f"{path}: unknown key(s) {sorted(unknown)} in {where}; expected some of {sorted(allowed)}")
+    return value
+
+
+def _positive_int(value: Any, where: str, path: str) -> int:
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise SuiteError(f"{path}: {where} must be a positive integer, got {value!r}")
+    return value
+
+
+def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None = None) -> Suite:
+    """Validate a suite's YAML text. ``known_algos``: the zoo's algorithm keys, checked when given."""
+    data = _mapping(yaml.safe_load(text), "the suite", SUITE_KEYS, path)
+    for required in ("envs", "seeds", "budget", "algorithms"):
+        if required not in data:
+            raise SuiteError(f"{path}: missing '{required}'; a suite needs {['envs', 'seeds', 'budget', 'algorithms']}")
+    envs = data["envs"]
+    if not isinstance(envs, list) or not envs or not all(isinstance(env, str) for env in envs):
+        raise SuiteError(f"{path}: 'envs' must be a non-empty list of Gymnasium ids, got {envs!r}")
+    seeds = data["seeds"]
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        seeds = list(range(_positive_int(seeds, "'seeds' (a count)", path)))
+    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
+        raise SuiteError(f"{path}: 'seeds' must be a count or a list of non-negative integers, got {seeds!r}")
+    if len(set(seeds)) != len(seeds):
+        raise SuiteError(f"{path}: 'seeds' repeats a seed: {seeds}")
+    budget = _mapping(data["budget"], "'budget'", BUDGET_KEYS, path)
+    for required in ("n_timesteps", "eval_freq"):
+        if required not in budget:
+            raise SuiteError(f"{path}: 'budget' needs '{required}'")
+    n_timesteps = _positive_int(budget["n_timesteps"], "budget.n_timesteps", path)
+    eval_freq = _positive_int(budget["eval_freq"], "budget.eval_freq", path)
+    if eval_freq > n_timesteps:
+        raise SuiteError(
+            f"{path}: budget.eval_freq ({eval_freq}) exceeds n_timesteps ({n_timesteps}): no evaluation would run"
+        )
+    eval_episodes = _positive_int(budget.get("eval_episodes", 10), "budget.eval_episodes", path)
+    shared = data.get("hyperparams") or {}
+    if not isinstance(shared, dict):
+        raise SuiteError(f"{path}: 'hyperparams' must be a mapping of zoo hyperparameters, got {shared!r}")
+    algorithms = _mapping(data["algorithms"], "'algorithms'", set(data["algorithms"] or {}), path)
+    if not algorithms:
+        raise SuiteError(f"{path}: 'algorithms' is empty; add at least one label with its 'algo'")
+    parsed: dict[str, tuple[str, dict[str, Any]]] = {}
+    for label, spec in algorithms.items():
+        if not isinstance(label, str) or not label or "/" in label or label.startswith("."):
+            raise SuiteError(f"{path}: algorithm label {label!r} must be a non-empty name without '/'")
+        spec = _mapping(spec, f"algorithms.{label}", ALGORITHM_KEYS, path)
+        if "algo" not in spec:
+            raise SuiteError(f"{path}: algorithms.{label} needs 'algo' (a zoo key such as td2gn, aql, td3)")
+        algo = spec["algo"]
+        if known_algos is not None and algo not in known_algos:
+            raise SuiteError(
+                f"{path}: algorithms.{label}.algo {algo!r} is not an RL Zoo algorithm; use one of {sorted(known_algos)}"
+            )
+        own = spec.get("hyperparams") or {}
+        if not isinstance(own, dict):
+            raise SuiteError(f"{path}: algorithms.{label}.hyperparams must be a mapping, got {own!r}")
+        parsed[label] = (algo, {**shared, **own})
+    q_overestimation = None
+    if data.get("q_overestimation") is not None:
+        q = _mapping(data["q_overestimation"], "'q_overestimation'", Q_KEYS, path)
+        q_overestimation = {
+            "eval_freq": _positive_int(q.get("eval_freq", eval_freq), "q_overestimation.eval_freq", path),
+            "n_eval_episodes": _positive_int(q.get("n_eval_episodes", 1), "q_overestimation.n_eval_episodes", path),
+        }
+    bounds = data.get("score_bounds") or {}
+    score_bounds: dict[str, tuple[float, float]] = {}
+    for env, pair in _mapping(bounds, "'score_bounds'", set(envs), path).items():
+        if not (
+            isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, (int, float)) for v in pair) and pair[0] < pair[1]
+        ):
+            raise SuiteError(f"{path}: score_bounds.{env} must be [low, high] with low < high, got {pair!r}")
+        score_bounds[env] = (float(pair[0]), float(pair[1]))
+    name = data.get("name") or Path(path).stem
+    return Suite(name, envs, seeds, n_timesteps, eval_freq, eval_episodes, parsed, q_overestimation, score_bounds, text)
+
+
+def load_suite(path: str | os.PathLike, known_algos: set[str] | None = None) -> Suite:
+    try:
+        text = Path(path).read_text()
+    except OSError as error:
+        raise SuiteError(f"cannot read suite {path}: {error.strerror}") from error
+    try:
+        return parse_suite(text, str(path), known_algos)
+    except yaml.YAMLError as error:
+        raise SuiteError(f"{path} is not valid YAML: {error}") from error
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """``"i/N"`` (1 <= i <= N) -> ``(i, N)``."""
+    try:
+        index, count = (int(part) for part in text.split("/"))
+    except ValueError:
+        raise SuiteError(f"--shard must look like i/N (e.g. 1/4), got {text!r}") from None
+    if not 1 <= index <= count:
+        raise SuiteError(f"--shard {text}: need 1 <= i <= N")
+    return index, count
+
+
+def shard(runs: list[Run], index: int, count: int) -> list[Run]:
+    """Shard ``index`` of ``count`` (1-based): every ``count``-th run. Shards are disjoint and cover the suite."""
+    return runs[index - 1 :: count]

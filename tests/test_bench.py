@@ -1,0 +1,188 @@
+import json
+import os
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from scipy import stats
+
+from sb3_stabq.bench.aggregate import final_score_table, iqm, iqm_interval, load_curves, write_report
+from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
+
+VALID = {
+    "envs": ["Pendulum-v1"],
+    "seeds": 2,
+    "budget": {"n_timesteps": 300, "eval_freq": 150, "eval_episodes": 2},
+    "hyperparams": {"learning_starts": 100},
+    "algorithms": {"TD2GN": {"algo": "td2gn"}, "TD3": {"algo": "td3"}},
+}
+
+
+def suite_text(**changes):
+    return yaml.safe_dump({**VALID, **changes})
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"envs": []}, "'envs' must be a non-empty list"),
+        ({"seeds": 0}, "'seeds' \\(a count\\) must be a positive integer"),
+        ({"seeds": [1, 1]}, "repeats a seed"),
+        ({"budget": {"n_timesteps": 100}}, "'budget' needs 'eval_freq'"),
+        ({"budget": {"n_timesteps": 100, "eval_freq": 200}}, "no evaluation would run"),
+        ({"budget": {"n_timesteps": 100, "eval_freq": 50, "episodes": 3}}, "unknown key\\(s\\) \\['episodes'\\] in 'budget'"),
+        ({"algorithms": {"X": {"algo": "nope"}}}, "'nope' is not an RL Zoo algorithm"),
+        ({"algorithms": {"X": {"hyperparams": {}}}}, "needs 'algo'"),
+        ({"algorithms": {"a/b": {"algo": "td3"}}}, "without '/'"),
+        ({"score_bounds": {"Pendulum-v1": [1, 0]}}, "low < high"),
+        ({"score_bounds": {"Hopper-v4": [0, 1]}}, "unknown key\\(s\\) \\['Hopper-v4'\\] in 'score_bounds'"),
+        ({"typo": 1}, "unknown key\\(s\\) \\['typo'\\] in the suite"),
+    ],
+)
+def test_bad_suites_say_what_to_change(changes, message):
+    with pytest.raises(SuiteError, match=message):
+        parse_suite(suite_text(**changes), "suite.yml", known_algos={"td2gn", "td3"})
+
+
+def test_suite_runs_and_hyperparams():
+    suite = parse_suite(suite_text(algorithms={"A": {"algo": "aql", "hyperparams": {"asymmetry": 0.7}}}), "s.yml")
+    assert suite.name == "s" and suite.seeds == [0, 1] and suite.eval_episodes == 2
+    assert [(run.label, run.seed) for run in suite.runs()] == [("A", 0), ("A", 1)]
+    assert suite.runs()[0].hyperparams == {"learning_starts": 100, "asymmetry": 0.7}
+
+
+@pytest.mark.parametrize("count", [1, 2, 3, 5])
+def test_shards_are_disjoint_and_cover_the_suite(count):
+    runs = parse_suite(suite_text(seeds=5), "s.yml").runs()
+    shards = [shard(runs, index, count) for index in range(1, count + 1)]
+    assert sorted(run.key for part in shards for run in part) == sorted(run.key for run in runs)
+    assert sum(len(part) for part in shards) == len(runs)
+
+
+@pytest.mark.parametrize("text", ["2", "0/2", "3/2", "a/b"])
+def test_bad_shard(text):
+    with pytest.raises(SuiteError, match="shard"):
+        parse_shard(text)
+
+
+def test_committed_suites_parse():
+    import rl_zoo3.utils
+
+    from sb3_stabq.bench.runner import check_runnable
+    from sb3_stabq.zoo import register
+
+    register()
+    folder = os.path.join(os.path.dirname(__file__), "..", "zoo_configs")
+    names = sorted(name for name in os.listdir(folder) if name.endswith(".yml"))
+    assert {"navigation.yml", "mujoco_small.yml", "dmc_small.yml", "asymmetry.yml"} <= set(names)
+    for name in names:
+        suite = load_suite(os.path.join(folder, name), known_algos=set(rl_zoo3.utils.ALGOS))
+        check_runnable(suite)  # every env registered, every (algo, env) has a zoo YAML entry
+
+
+def fake_results(tmp_path, finals, q=None):
+    """A results folder as the runner writes it, with known final scores (label -> one score per seed)."""
+    suite = parse_suite(
+        suite_text(seeds=len(next(iter(finals.values()))), algorithms={label: {"algo": "td2gn"} for label in finals}),
+        str(tmp_path / "suite.yml"),
+    )
+    (tmp_path / "suite.yml").write_text(suite.source)
+    for run in suite.runs():
+        run_dir = run.directory(tmp_path)
+        (run_dir / "td2gn" / "Pendulum-v1_1").mkdir(parents=True)
+        final = finals[run.label][run.seed]
+        results = np.array([[final - 100.0, final - 90.0], [final - 1.0, final + 1.0]])
+        np.savez(run_dir / "td2gn" / "Pendulum-v1_1" / "evaluations.npz", timesteps=np.array([150, 300]), results=results)
+        if q is not None:
+            np.savez(run_dir / "q_overestimation.npz", timesteps=np.array([150, 300]),
+                     q_start=np.full((2, 1), q[run.label][run.seed]), mc_return=np.zeros((2, 1)))  # fmt: skip
+        (run_dir / "run.json").write_text(json.dumps({"evaluations": "td2gn/Pendulum-v1_1/evaluations.npz"}))
+    return suite
+
+
+def test_iqm_is_the_interquartile_mean():
+    scores = np.array([0.0, 1.0, 2.0, 10.0])
+    assert iqm(scores) == pytest.approx(1.5) == pytest.approx(stats.trim_mean(scores, 0.25))
+    point, low, high = iqm_interval(scores, reps=500)
+    assert point == pytest.approx(1.5) and low <= point <= high and low < high
+
+
+def test_table_holds_iqm_per_env_and_normalized(tmp_path):
+    suite = fake_results(tmp_path, {"A": [0.0, 1.0, 2.0, 10.0], "B": [-5.0, -5.0, -5.0, -5.0]})
+    curves = load_curves(suite, tmp_path)
+    assert curves[("A", "Pendulum-v1")].scores[:, -1].tolist() == [0.0, 1.0, 2.0, 10.0]
+    table, estimates = final_score_table(suite, curves, reps=200)
+    assert estimates["Pendulum-v1"]["A"][0] == pytest.approx(1.5)
+    assert estimates["Pendulum-v1"]["B"][:3] == (-5.0, -5.0, -5.0)
+    # normalized by the lowest (-5) and highest (10) final score in the environment: IQM of (1.5 + 5) / 15
+    assert estimates["normalized"]["A"][0] == pytest.approx(iqm((np.array([0.0, 1.0, 2.0, 10.0]) + 5) / 15))
+    assert "| Pendulum-v1 | **1.50 [" in table and "| -5.00 [-5.00, -5.00] |" in table
+
+
+def test_report_writes_tables_and_plots(tmp_path):
+    fake_results(tmp_path, {"A": [0.0, 1.0, 2.0], "B": [3.0, 4.0, 5.0]}, q={"A": [10.0, 20.0, 30.0], "B": [0.0, 1.0, 2.0]})
+    summary = write_report(tmp_path, reps=200).read_text()
+    assert "Q over-estimation" in summary and "| Pendulum-v1 | 20.00 [" in summary
+    for image in ("learning_curves.png", "final_scores.png", "q_overestimation.png"):
+        assert (tmp_path / image).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_report_of_an_empty_folder_says_so(tmp_path):
+    (tmp_path / "suite.yml").write_text(suite_text())
+    with pytest.raises(FileNotFoundError, match="no finished runs"):
+        write_report(tmp_path)
+
+
+def bench(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "sb3_stabq.cli", "bench", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def test_runner_trains_resumes_restarts_and_reports(tmp_path):
+    suite_file = tmp_path / "tiny.yml"
+    suite_file.write_text(suite_text(q_overestimation={"eval_freq": 150, "n_eval_episodes": 1}))
+    results = tmp_path / "results"
+    first = bench(str(suite_file), "--results", str(results), "--jobs", "2", cwd=tmp_path)
+    assert first.returncode == 0, first.stdout + first.stderr
+    suite = load_suite(suite_file)
+    done = {run.key: run.directory(results) / "run.json" for run in suite.runs()}
+    assert all(path.exists() for path in done.values()), first.stdout
+    record = json.loads(next(iter(done.values())).read_text())
+    evaluations = np.load(next(iter(done.values())).parent / record["evaluations"])
+    assert evaluations["timesteps"].tolist() == [150, 300] and evaluations["results"].shape == (2, 2)
+    for run in suite.runs():  # the diagnostic ran in every zoo run, TD3's included
+        assert np.load(run.directory(results) / "q_overestimation.npz")["timesteps"].tolist() == [150, 300]
+    assert "| Pendulum-v1 |" in (results / "summary.md").read_text()
+    # The zoo's own plots read the runs through zoo/LABEL (one folder per label, every seed inside).
+    zoo_plots = subprocess.run(
+        ["rl_zoo3", "all_plots", "-a", "td2gn", "td3", "-e", "Pendulum-v1", "-f", "zoo/TD2GN", "zoo/TD3",
+         "-l", "TD2GN", "TD3", "--no-display", "-o", "scores"], cwd=results, capture_output=True, text=True,
+    )  # fmt: skip
+    assert zoo_plots.returncode == 0, zoo_plots.stderr
+    scores = pickle.loads((results / "scores.pkl").read_bytes())
+    assert sorted(scores["Pendulum-v1"]) == ["TD2GN-TD2GN", "TD3-TD3"]
+    assert len(scores["Pendulum-v1"]["TD3-TD3"]["last_evals"]) == 2  # both seeds
+
+    # Resume: finished runs are not redone. An interrupted run (folder without run.json) restarts from scratch.
+    stamps = {key: path.stat().st_mtime_ns for key, path in done.items()}
+    interrupted = suite.runs()[1]
+    done[interrupted.key].unlink()
+    (interrupted.directory(results) / "partial-file").write_text("left by a killed run")
+    second = bench(str(suite_file), "--results", str(results), cwd=tmp_path)
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert f"done    {interrupted.key}" in second.stdout and "restarted an interrupted run" in second.stdout
+    assert not (interrupted.directory(results) / "partial-file").exists()
+    assert all(path.stat().st_mtime_ns == stamps[key] for key, path in done.items() if key != interrupted.key)
+    assert len((results / "commands.txt").read_text().splitlines()) == 2
+
+    # Shards over the shared folder, and a different suite refused rather than mixed in.
+    listed = [
+        bench(str(suite_file), "--results", str(results), "--shard", f"{i}/2", "--dry-run", cwd=tmp_path) for i in (1, 2)
+    ]
+    lines = [line for out in listed for line in out.stdout.splitlines() if line.startswith("done  ")]
+    assert len(lines) == 4 and len(set(lines)) == 4
+    suite_file.write_text(suite_text(seeds=3))
+    refused = bench(str(suite_file), "--results", str(results), cwd=tmp_path)
+    assert refused.returncode == 2 and "holds the results of a different suite" in refused.stderr
