@@ -1,8 +1,10 @@
 import json
 import os
 import pickle
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -186,3 +188,24 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
     suite_file.write_text(suite_text(seeds=3))
     refused = bench(str(suite_file), "--results", str(results), cwd=tmp_path)
     assert refused.returncode == 2 and "holds the results of a different suite" in refused.stderr
+
+
+def test_ctrl_c_stops_the_suite_and_keeps_nothing_half_done(tmp_path):
+    suite_file = tmp_path / "slow.yml"
+    suite_file.write_text(suite_text(budget={"n_timesteps": 20000, "eval_freq": 400}, algorithms={"A": {"algo": "td2gn"}}))
+    results = tmp_path / "results"
+    command = [sys.executable, "-m", "sb3_stabq.cli", "bench", str(suite_file), "--results", str(results)]
+    process = subprocess.Popen(
+        command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    run_dirs = [run.directory(results) for run in load_suite(suite_file).runs()]
+    deadline = time.time() + 120
+    # Interrupt after the first evaluation: the zoo then saves the model and exits 0, which must not count as finished.
+    while not list(run_dirs[0].glob("*/*/evaluations.npz")) and time.time() < deadline:
+        time.sleep(0.5)
+    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the runner and its zoo process
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode != 0
+    assert "the same command resumes the suite" in stdout + stderr
+    assert not (run_dirs[0] / "run.json").exists()
+    assert not run_dirs[1].exists(), "a run was started after Ctrl-C"

@@ -250,7 +250,8 @@ def write_report(results: str | Path, reps: int = 2000) -> Path:
     if commands.exists():
         lines += ["Commands (`commands.txt`):", "", "```", commands.read_text().strip(), "```", ""]
     if machine.exists():
-        lines += ["Machine (`machine.json`): " + ", ".join(f"{k} {v}" for k, v in json.loads(machine.read_text()).items()), ""]
+        for host, description in json.loads(machine.read_text()).items():
+            lines += [f"Machine `{host}` (`machine.json`): " + ", ".join(f"{k} {v}" for k, v in description.items()), ""]
     lines += [
         "Raw evaluation logs: `runs/ENV/LABEL/seed_S/ALGO/ENV_1/evaluations.npz` (the zoo's EvalCallback), "
         "`q_overestimation.npz` beside them when the suite has the diagnostic; the zoo's output in `logs/`.",

@@ -3,7 +3,7 @@
 Layout of a results folder::
 
     suite.yml                      the suite it holds (a different suite is refused)
-    commands.txt, machine.json     every invocation (command line, host, date) and the machine
+    commands.txt, machine.json     every invocation (command line, host, date) and each host's machine
     runs/ENV/LABEL/seed_S/         the zoo's log folder: ALGO/ENV_1/evaluations.npz, monitor, config, model
     runs/ENV/LABEL/seed_S/run.json written last: the run is finished (never redone)
     zoo/LABEL/ALGO/ENV_S           links to the runs in the layout of the zoo's plots:
@@ -138,7 +138,15 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike) -> dict[str, Any
         if returncode != 0 or evaluations is None:
             return {"status": "failed", "returncode": returncode, "log": str(log_path), "restarted": restarted}
         with np.load(evaluations) as data:
-            final = float(np.mean(data["results"][-1]))
+            n_evaluations, final = len(data["timesteps"]), float(np.mean(data["results"][-1]))
+        if n_evaluations < suite.n_timesteps // suite.eval_freq:
+            # The zoo saves and exits 0 when its training is interrupted (Ctrl-C): that run is not finished.
+            return {
+                "status": "failed",
+                "returncode": "0 before the last evaluation",
+                "log": str(log_path),
+                "restarted": restarted,
+            }
         record = {
             "label": run.label, "algo": run.algo, "env": run.env, "seed": run.seed, "command": command,
             "wall_s": round(wall_s, 1), "final_score": final, "evaluations": str(evaluations.relative_to(run_dir)),
@@ -171,7 +179,7 @@ def machine_description() -> dict[str, Any]:
         ]
         cpu = names[0] if names else cpu
     return {
-        "host": socket.gethostname(), "cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
+        "cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
         "python": platform.python_version(), "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
     }  # fmt: skip
 
@@ -187,10 +195,25 @@ def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -
             "or move that one away to start over"
         )
     stored.write_text(suite.source)
-    (folder / "machine.json").write_text(json.dumps(machine_description(), indent=1))
+    machines_file = folder / "machine.json"  # one entry per host: shards may run on several machines
+    machines = json.loads(machines_file.read_text()) if machines_file.exists() else {}
+    machines[socket.gethostname()] = machine_description()
+    machines_file.write_text(json.dumps(machines, indent=1))
     with open(folder / "commands.txt", "a") as commands:
         stamp = datetime.datetime.now().isoformat(timespec="seconds")
         commands.write(f"{stamp} {socket.gethostname()}: {' '.join([Path(argv[0]).name, *argv[1:]])}\n")
+
+
+def _outcome_line(run: Run, outcome: dict[str, Any]) -> str:
+    status = outcome["status"]
+    if status == "done":
+        again = " (restarted an interrupted run)" if outcome["restarted"] else ""
+        return f"done    {run.key}: final score {outcome['final_score']:.2f} in {outcome['wall_s']:.0f} s{again}"
+    if status == "failed":
+        return f"FAILED  {run.key}: exit code {outcome['returncode']}, see {outcome['log']}"
+    if status == "busy":
+        return f"busy    {run.key}: another process is training it; left to that process"
+    return f"skipped {run.key}: finished by another process"
 
 
 def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: int = 1, argv: list[str] | None = None) -> int:
@@ -206,23 +229,19 @@ def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: i
             if zoo_run is not None:
                 _link_for_zoo_plots(run, results, zoo_run.parent)
     failed = 0
-    with (
-        tqdm(total=len(runs), initial=len(runs) - len(pending), desc=suite.name, unit="run") as progress,
-        concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool,
-    ):
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
+    with tqdm(total=len(runs), initial=len(runs) - len(pending), desc=suite.name, unit="run") as progress:
         futures = {pool.submit(execute, run, suite, results): run for run in pending}
-        for future in concurrent.futures.as_completed(futures):
-            run, outcome = futures[future], future.result()
-            status = outcome["status"]
-            if status == "done":
-                again = " (restarted an interrupted run)" if outcome["restarted"] else ""
-                progress.write(
-                    f"done    {run.key}: final score {outcome['final_score']:.2f} in {outcome['wall_s']:.0f} s{again}"
-                )
-            elif status == "failed":
-                failed += 1
-                progress.write(f"FAILED  {run.key}: exit code {outcome['returncode']}, see {outcome['log']}")
-            elif status == "busy":
-                progress.write(f"busy    {run.key}: another process is training it; left to that process")
-            progress.update()
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                run, outcome = futures[future], future.result()
+                failed += outcome["status"] == "failed"
+                progress.write(_outcome_line(run, outcome))
+                progress.update()
+        except KeyboardInterrupt:
+            # The zoo processes got the same Ctrl-C; start no more. Their unfinished folders restart next time.
+            pool.shutdown(wait=False, cancel_futures=True)
+            progress.write(f"interrupted: finished runs are kept in {results}; the same command resumes the suite")
+            raise
+    pool.shutdown()
     return failed
