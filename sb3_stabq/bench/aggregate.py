@@ -172,8 +172,9 @@ def plot_curves(
         ax.set_title(env)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("return (IQM)" if quantity == "score" else "Q(s0,a0) - MC return (IQM)")
-        if quantity != "score":
+        if quantity != "score":  # a diverging critic is orders of magnitude off: linear near 0, logarithmic beyond
             ax.axhline(0.0, color="black", linewidth=0.8)
+            ax.set_yscale("symlog", linthresh=10.0)
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
     figure.tight_layout()
@@ -199,7 +200,15 @@ def plot_final_scores(estimates: dict, path: Path) -> None:
         for label in labels
     }
     figure, _ = plot_utils.plot_interval_estimates(
-        point, interval, metric_names=metrics, algorithms=labels, xlabel="final score (IQM, 95% CI)", subfigure_width=3.6
+        point,
+        interval,
+        metric_names=metrics,
+        algorithms=labels,
+        xlabel="final score (IQM, 95% CI)",
+        subfigure_width=3.6,
+        row_height=0.6,
+        xlabel_y_coordinate=-0.45,
+        max_ticks=3,
     )
     figure.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(figure)
