@@ -62,3 +62,10 @@ def test_logs_q_minus_monte_carlo_return(tmp_path, algo):
 def test_rejects_bad_frequency():
     with pytest.raises(ValueError, match="eval_freq"):
         QOverestimationCallback(eval_freq=0)
+
+
+def test_evaluation_env_gets_the_zoo_style_wrapper(tmp_path):
+    model = TD2GN("MlpPolicy", "ConstantReward-v0", learning_starts=10, gamma=0.9, seed=0)
+    wrapper = [{"gymnasium.wrappers.TimeLimit": {"max_episode_steps": 3}}]  # the format of the zoo's env_wrapper
+    model.learn(20, callback=QOverestimationCallback(eval_freq=20, env_wrapper=wrapper, log_path=str(tmp_path)))
+    np.testing.assert_allclose(np.load(tmp_path / "q_overestimation.npz")["mc_return"], [[1 + 0.9 + 0.81]])
