@@ -1,0 +1,9 @@
+!!python/object/apply:collections.OrderedDict
+- - - asymmetry
+    - 0.6
+  - - learning_starts
+    - 1000
+  - - n_timesteps
+    - 1000000.0
+  - - policy
+    - MlpPolicy
