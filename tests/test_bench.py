@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -190,22 +191,42 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
     assert refused.returncode == 2 and "holds the results of a different suite" in refused.stderr
 
 
-def test_ctrl_c_stops_the_suite_and_keeps_nothing_half_done(tmp_path):
+def zoo_processes_of(results):
+    """Live processes whose command line names ``results`` (the zoo runs of that results folder)."""
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            command = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if "sb3_stabq.zoo" in command and str(results) in command:
+            found.append(int(pid))
+    return found
+
+
+@pytest.mark.parametrize("whom", ["group", "runner"])
+def test_interrupt_stops_the_suite_and_keeps_nothing_half_done(tmp_path, whom):
     suite_file = tmp_path / "slow.yml"
     suite_file.write_text(suite_text(budget={"n_timesteps": 20000, "eval_freq": 400}, algorithms={"A": {"algo": "td2gn"}}))
     results = tmp_path / "results"
     command = [sys.executable, "-m", "sb3_stabq.cli", "bench", str(suite_file), "--results", str(results)]
     process = subprocess.Popen(
-        command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
-    )
+        command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        # A test run started in the background inherits SIGINT ignored, and that survives exec: restore it.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
     run_dirs = [run.directory(results) for run in load_suite(suite_file).runs()]
-    deadline = time.time() + 120
+    deadline = time.time() + 300
     # Interrupt after the first evaluation: the zoo then saves the model and exits 0, which must not count as finished.
     while not list(run_dirs[0].glob("*/*/evaluations.npz")) and time.time() < deadline:
         time.sleep(0.5)
-    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the runner and its zoo process
-    stdout, stderr = process.communicate(timeout=120)
+    if whom == "group":
+        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C in a terminal: the runner and its zoo process
+    else:
+        process.send_signal(signal.SIGTERM)  # the runner alone (kill PID, a batch scheduler): it must stop its zoo run
+    stdout, _ = process.communicate(timeout=120)
     assert process.returncode != 0
-    assert "the same command resumes the suite" in stdout + stderr
+    assert "the same command resumes the suite" in stdout
     assert not (run_dirs[0] / "run.json").exists()
-    assert not run_dirs[1].exists(), "a run was started after Ctrl-C"
+    assert not run_dirs[1].exists(), "a run was started after the interrupt"
+    assert zoo_processes_of(results) == []

@@ -20,14 +20,16 @@ import json
 import os
 import platform
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import yaml
@@ -36,6 +38,43 @@ from tqdm import tqdm
 from sb3_stabq.bench.suite import Run, Suite, SuiteError
 
 DONE_FILE = "run.json"
+
+
+class _ZooProcesses:
+    """The zoo processes this runner started, so that an interrupted runner stops them instead of leaving them
+    training (a Ctrl-C reaches them too, but a signal sent to the runner alone does not)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._running: set[subprocess.Popen] = set()
+        self._stopping = False
+
+    def run(self, command: list[str], log: IO[str]) -> int | None:
+        """Run ``command`` to its end; ``None`` if the runner is stopping (then it is not started, or stopped)."""
+        environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+        with self._lock:
+            if self._stopping:
+                return None
+            process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=environment)
+            self._running.add(process)
+        try:
+            returncode = process.wait()
+        finally:
+            with self._lock:
+                self._running.discard(process)
+        return None if self._stopping else returncode
+
+    def stop(self, grace_s: float = 30.0) -> None:
+        with self._lock:
+            self._stopping = True
+            running = list(self._running)
+        for process in running:
+            process.terminate()
+        for process in running:
+            try:
+                process.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                process.kill()
 
 
 def zoo_hyperparams_entry(algo: str, env: str) -> dict[str, Any] | None:
@@ -113,7 +152,7 @@ def _claim(run_dir: Path) -> Iterator[bool]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def execute(run: Run, suite: Suite, results: str | os.PathLike) -> dict[str, Any]:
+def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _ZooProcesses) -> dict[str, Any]:
     """Train one run unless it is finished or being trained elsewhere; an unfinished folder is started afresh."""
     run_dir = run.directory(results)
     with _claim(run_dir) as claimed:
@@ -131,8 +170,9 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike) -> dict[str, Any
         with open(log_path, "a") as log:
             log.write(f"\n=== {datetime.datetime.now().isoformat(timespec='seconds')} {socket.gethostname()}: {command}\n")
             log.flush()
-            environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-            returncode = subprocess.run(command, stdout=log, stderr=subprocess.STDOUT, env=environment).returncode
+            returncode = zoo_processes.run(command, log)
+        if returncode is None:
+            return {"status": "stopped"}
         wall_s = time.time() - start
         evaluations = evaluations_file(run_dir)
         if returncode != 0 or evaluations is None:
@@ -204,6 +244,10 @@ def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -
         commands.write(f"{stamp} {socket.gethostname()}: {' '.join([Path(argv[0]).name, *argv[1:]])}\n")
 
 
+def _raise_keyboard_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def _outcome_line(run: Run, outcome: dict[str, Any]) -> str:
     status = outcome["status"]
     if status == "done":
@@ -229,19 +273,24 @@ def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: i
             if zoo_run is not None:
                 _link_for_zoo_plots(run, results, zoo_run.parent)
     failed = 0
+    zoo_processes = _ZooProcesses()
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
-    with tqdm(total=len(runs), initial=len(runs) - len(pending), desc=suite.name, unit="run") as progress:
-        futures = {pool.submit(execute, run, suite, results): run for run in pending}
-        try:
+    previous_sigterm = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    try:
+        with tqdm(total=len(runs), initial=len(runs) - len(pending), desc=suite.name, unit="run") as progress:
+            futures = {pool.submit(execute, run, suite, results, zoo_processes): run for run in pending}
             for future in concurrent.futures.as_completed(futures):
                 run, outcome = futures[future], future.result()
                 failed += outcome["status"] == "failed"
                 progress.write(_outcome_line(run, outcome))
                 progress.update()
-        except KeyboardInterrupt:
-            # The zoo processes got the same Ctrl-C; start no more. Their unfinished folders restart next time.
-            pool.shutdown(wait=False, cancel_futures=True)
-            progress.write(f"interrupted: finished runs are kept in {results}; the same command resumes the suite")
-            raise
+    except KeyboardInterrupt:
+        # Start no more runs and stop the running ones; their unfinished folders restart on the next call.
+        pool.shutdown(wait=False, cancel_futures=True)
+        zoo_processes.stop()
+        print(f"interrupted: finished runs are kept in {results}; the same command resumes the suite", flush=True)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous_sigterm)
     pool.shutdown()
     return failed
