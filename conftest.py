@@ -4,5 +4,7 @@ import os
 
 
 def pytest_configure(config):
-    # The notebooks train at a tiny budget under pytest (their kernels inherit this environment).
+    # The notebooks' kernels inherit this environment: train at a tiny budget, on one thread (two workers share
+    # two cores; a kernel's default two-thread torch next to them runs about ten times slower).
     os.environ.setdefault("SB3_STABQ_NOTEBOOK_SCALE", "0.03")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
