@@ -37,6 +37,7 @@ def suite_text(**changes):
         ({"budget": {"n_timesteps": 100}}, "'budget' needs 'eval_freq'"),
         ({"budget": {"n_timesteps": 100, "eval_freq": 200}}, "no evaluation would run"),
         ({"budget": {"n_timesteps": 100, "eval_freq": 50, "episodes": 3}}, "unknown key\\(s\\) \\['episodes'\\] in 'budget'"),
+        ({"algorithms": {}}, "'algorithms' must map labels"),
         ({"algorithms": {"X": {"algo": "nope"}}}, "'nope' is not an RL Zoo algorithm"),
         ({"algorithms": {"X": {"hyperparams": {}}}}, "needs 'algo'"),
         ({"algorithms": {"a/b": {"algo": "td3"}}}, "without '/'"),

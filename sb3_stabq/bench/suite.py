@@ -129,9 +129,9 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
     shared = data.get("hyperparams") or {}
     if not isinstance(shared, dict):
         raise SuiteError(f"{path}: 'hyperparams' must be a mapping of zoo hyperparameters, got {shared!r}")
-    algorithms = _mapping(data["algorithms"], "'algorithms'", set(data["algorithms"] or {}), path)
-    if not algorithms:
-        raise SuiteError(f"{path}: 'algorithms' is empty; add at least one label with its 'algo'")
+    algorithms = data["algorithms"]
+    if not isinstance(algorithms, dict) or not algorithms:
+        raise SuiteError(f"{path}: 'algorithms' must map labels to {{algo: ..., hyperparams: ...}}, got {algorithms!r}")
     parsed: dict[str, tuple[str, dict[str, Any]]] = {}
     for label, spec in algorithms.items():
         if not isinstance(label, str) or not label or "/" in label or label.startswith("."):
