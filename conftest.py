@@ -8,3 +8,9 @@ def pytest_configure(config):
     # two cores; a kernel's default two-thread torch next to them runs about ten times slower).
     os.environ.setdefault("SB3_STABQ_NOTEBOOK_SCALE", "0.03")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def pytest_collection_modifyitems(config, items):
+    # Longest first (the learning checks take minutes, most tests a second), so that the two workers of
+    # `-n auto` end together instead of one waiting for the other's last learning check.
+    items.sort(key=lambda item: item.get_closest_marker("learning") is None)
