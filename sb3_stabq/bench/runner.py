@@ -257,7 +257,9 @@ def _outcome_line(run: Run, outcome: dict[str, Any]) -> str:
         return f"FAILED  {run.key}: exit code {outcome['returncode']}, see {outcome['log']}"
     if status == "busy":
         return f"busy    {run.key}: another process is training it; left to that process"
-    return f"skipped {run.key}: finished by another process"
+    if status == "skipped":
+        return f"skipped {run.key}: finished by another process"
+    return f"stopped {run.key}: the runner is stopping"
 
 
 def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: int = 1, argv: list[str] | None = None) -> int:
@@ -266,12 +268,13 @@ def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: i
         raise SuiteError(f"--jobs must be >= 1, got {jobs}")
     check_runnable(suite)
     prepare_results(suite, results, argv or sys.argv)
-    pending = [run for run in runs if not is_done(run, results)]
+    pending = []
     for run in runs:
-        if run not in pending:
-            zoo_run = evaluations_file(run.directory(results))
-            if zoo_run is not None:
-                _link_for_zoo_plots(run, results, zoo_run.parent)
+        zoo_run = evaluations_file(run.directory(results)) if is_done(run, results) else None
+        if zoo_run is None:
+            pending.append(run)
+        else:
+            _link_for_zoo_plots(run, results, zoo_run.parent)
     failed = 0
     zoo_processes = _ZooProcesses()
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
