@@ -15,49 +15,16 @@ import argparse
 import itertools
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from contenders import ONE_THREAD, SB3, SBX, machine, make_model
+
 ENV_ID = "HalfCheetah-v4"
 OURS = ("td2gn", "aql", "saclite")
-SB3 = ("sb3-td3", "sb3-sac")
-SBX = ("sbx-td3", "sbx-sac")
-ONE_THREAD = {
-    "OMP_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
-    "OPENBLAS_NUM_THREADS": "1",
-    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
-    "PYTHONWARNINGS": "ignore",
-}
-
-
-def make_model(name: str, learning_starts: int, compile_mode: str | None = None):
-    """The contender ``name`` with the benchmark's common settings."""
-    common = {"batch_size": 256, "learning_starts": learning_starts, "buffer_size": 1_000_000, "seed": 0, "verbose": 0}
-    arch = {"net_arch": [256, 256]}
-    if name.startswith("sbx-"):
-        import sbx
-
-        return (sbx.TD3 if name == "sbx-td3" else sbx.SAC)("MlpPolicy", ENV_ID, policy_kwargs=arch, **common)
-    if name.startswith("sb3-"):
-        import stable_baselines3 as sb3
-        from stable_baselines3.common.noise import NormalActionNoise
-
-        if name == "sb3-td3":
-            import numpy as np
-
-            noise = NormalActionNoise(np.zeros(6), 0.1 * np.ones(6))
-            return sb3.TD3("MlpPolicy", ENV_ID, policy_kwargs=arch, action_noise=noise, **common)
-        return sb3.SAC("MlpPolicy", ENV_ID, policy_kwargs=arch, **common)
-    import sb3_stabq
-
-    if name == "aql":
-        return sb3_stabq.AQL("MlpPolicy", ENV_ID, asymmetry=0.6, **common)
-    return {"td2gn": sb3_stabq.TD2GN, "saclite": sb3_stabq.SACLite}[name]("MlpPolicy", ENV_ID, **common)
 
 
 def measure(name: str, learning_starts: int, steps: int) -> float:
@@ -65,7 +32,7 @@ def measure(name: str, learning_starts: int, steps: int) -> float:
     import torch
 
     torch.set_num_threads(1)
-    model = make_model(name, learning_starts)
+    model = make_model(name, ENV_ID, learning_starts)
     model.learn(learning_starts + 50)  # warm-up: fill the buffer, first updates (and JIT compilation for SBX)
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
@@ -122,7 +89,7 @@ def warm_td2gn():
     import torch
 
     torch.set_num_threads(1)
-    model = make_model("td2gn", 1000)
+    model = make_model("td2gn", ENV_ID, 1000)
     model.learn(1100)
     model.train(gradient_steps=20, batch_size=256)
     return model
@@ -167,28 +134,6 @@ def compile_comparison(updates: int = 300) -> tuple[float, float, float]:
     model.train(gradient_steps=5, batch_size=256)
     compile_seconds = time.perf_counter() - start
     return eager, timed_updates(model, updates), compile_seconds
-
-
-def machine() -> str:
-    import torch
-
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    versions = [f"torch {torch.__version__}", f"Python {platform.python_version()}"]
-    try:
-        import jax
-        import sbx
-
-        versions += [f"jax {jax.__version__}", f"sbx {sbx.__version__}"]
-    except ImportError:
-        pass
-    return f"{cpu}, {os.cpu_count()} logical cores; " + ", ".join(versions)
 
 
 def main() -> None:

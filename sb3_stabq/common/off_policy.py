@@ -157,8 +157,16 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             "observations for NaN/inf, lower the learning rate, or pass on_non_finite='skip' to skip such updates."
         )
 
+    @th.no_grad()
     def _update_target(self) -> None:
-        """EMA of the critic: ``target <- (1 - tau) * target + tau * online``, one fused call for all tensors."""
+        """
+        EMA of the critic: ``target <- (1 - tau) * target + tau * online``, one fused call for all tensors.
+
+        Under ``no_grad``: in grad mode, the in-place lerp with the online parameters (which require grad)
+        would record a ``LerpBackward`` node on every target parameter at every update, each holding the
+        previous one, so the target would become a non-leaf whose autograd graph grows without end (about
+        3 KB per update, which also fragments the heap into gigabytes; see benchmarks/results/memory.md).
+        """
         if self._critic_target_params:
             th._foreach_lerp_(self._critic_target_params, self._critic_params, self.tau)
 

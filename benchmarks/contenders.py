@@ -1,0 +1,92 @@
+"""The contenders of the benchmarks, built with the benchmarks' common settings, and the machine description.
+
+Shared by ``throughput.py`` and ``memory.py``: batch 256, [256, 256] networks, a 1e6 replay buffer, seed 0;
+SB3 TD3 with Gaussian exploration noise 0.1 and its defaults otherwise (policy delay 2); our algorithms with
+their defaults (AQL with alpha 0.6). DeepMind Control tasks get the flatten-to-float32 wrapper of our zoo YAML.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+OURS = ("td2gn", "aql", "saclite", "saclite-cnf", "saclite-vql")
+SB3 = ("sb3-td3", "sb3-sac")
+SBX = ("sbx-td3", "sbx-sac")
+SACLITE_POLICIES = {"saclite": "MlpPolicy", "saclite-cnf": "CNFPolicy", "saclite-vql": "VQLPolicy"}
+# One thread for torch (and for JAX, SBX), as in the SPEC's throughput protocol.
+ONE_THREAD = {
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    "PYTHONWARNINGS": "ignore",
+}
+
+
+def make_env(env_id: str) -> Any:
+    """``gym.make(env_id)``; DeepMind Control tasks flattened to float32 as our zoo YAML does."""
+    import gymnasium as gym
+
+    import sb3_stabq.envs
+
+    sb3_stabq.envs.register_optional_envs()
+    env = gym.make(env_id)
+    if env_id.startswith("dm_control/"):
+        env = sb3_stabq.envs.FlattenFloat32Observation(env)
+    return env
+
+
+def make_model(name: str, env_id: str, learning_starts: int, buffer_size: int = 1_000_000, seed: int = 0) -> Any:
+    """The contender ``name`` (one of ``OURS``, ``SB3``, ``SBX``) on a fresh ``env_id``."""
+    env = make_env(env_id)
+    common = {"batch_size": 256, "learning_starts": learning_starts, "buffer_size": buffer_size, "seed": seed, "verbose": 0}
+    arch = {"net_arch": [256, 256]}
+    if name.startswith("sbx-"):
+        import sbx
+
+        return (sbx.TD3 if name == "sbx-td3" else sbx.SAC)("MlpPolicy", env, policy_kwargs=arch, **common)
+    if name.startswith("sb3-"):
+        import numpy as np
+        import stable_baselines3 as sb3
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        if name == "sb3-td3":
+            action_dim = env.action_space.shape[0]
+            noise = NormalActionNoise(np.zeros(action_dim), 0.1 * np.ones(action_dim))
+            return sb3.TD3("MlpPolicy", env, policy_kwargs=arch, action_noise=noise, **common)
+        return sb3.SAC("MlpPolicy", env, policy_kwargs=arch, **common)
+    import sb3_stabq
+
+    if name == "aql":
+        return sb3_stabq.AQL("MlpPolicy", env, asymmetry=0.6, **common)
+    if name == "td2gn":
+        return sb3_stabq.TD2GN("MlpPolicy", env, **common)
+    if name in SACLITE_POLICIES:
+        return sb3_stabq.SACLite(SACLITE_POLICIES[name], env, **common)
+    raise ValueError(f"Unknown contender {name!r}: use one of {[*OURS, *SB3, *SBX]}.")
+
+
+def machine() -> str:
+    """CPU model, core count and library versions of this machine, for the reports."""
+    import torch
+
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = [f"torch {torch.__version__}", f"Python {platform.python_version()}", f"glibc {platform.libc_ver()[1]}"]
+    try:
+        import jax
+        import sbx
+
+        versions += [f"jax {jax.__version__}", f"sbx {sbx.__version__}"]
+    except ImportError:
+        pass
+    return f"{cpu}, {os.cpu_count()} logical cores; " + ", ".join(versions)
