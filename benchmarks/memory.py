@@ -10,7 +10,7 @@ end, the ratio to SB3 TD3's RSS at the end, the slope of RSS over the last 20k s
     python benchmarks/memory.py --jobs 2
 
 runs the committed plan (``PLAN``: every contender on walker-walk, ours and SB3's on Humanoid-v4, 50k steps,
-learning from 5k) into ``benchmarks/results/memory/`` and writes ``benchmarks/results/memory.md``. A run whose
+learning from 5k) into ``benchmarks/results/memory/`` and writes ``summary.md`` and ``memory.png`` there. A run whose
 samples file is complete is not redone, so the same command resumes an interrupted benchmark.
 """
 
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
-import ctypes
 import json
 import os
 import subprocess
@@ -29,38 +28,13 @@ from typing import Any
 
 from contenders import ONE_THREAD, OURS, SB3, machine, make_model
 
+from sb3_stabq.common.memory import heap_mb, rss_mb
+
 PLAN = {
     "dm_control/walker-walk-v0": [*OURS, *SB3],
     "Humanoid-v4": ["td2gn", "aql", "saclite", *SB3],
 }
 TARGET_RATIO = 1.2  # our RSS at the end within 1.2x of SB3 TD3's
-MB = 2**20
-
-
-class _MallInfo2(ctypes.Structure):
-    _fields_ = [
-        (name, ctypes.c_size_t)
-        for name in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")
-    ]
-
-
-def rss_mb() -> float:
-    """Resident set size of this process in MB (VmRSS)."""
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    raise RuntimeError("VmRSS not found in /proc/self/status")
-
-
-def heap_mb() -> dict[str, float]:
-    """glibc's counters: heap held by the allocator, heap in use, bytes in mmapped chunks (empty elsewhere)."""
-    try:
-        mallinfo2 = ctypes.CDLL("libc.so.6").mallinfo2
-    except (OSError, AttributeError):  # not glibc >= 2.33
-        return {}
-    mallinfo2.restype = _MallInfo2
-    info = mallinfo2()
-    return {"heap_held": info.arena / MB, "heap_in_use": info.uordblks / MB, "mmapped": info.hblkhd / MB}
 
 
 def measure(name: str, env_id: str, steps: int, learning_starts: int, every: int, out: Path) -> None:
@@ -223,7 +197,7 @@ def main() -> None:
     parser.add_argument("--slope-window", type=int, default=20_000, help="steps at the end for the RSS slope")
     parser.add_argument("--jobs", type=int, default=2, help="runs at a time")
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/memory"), help="samples folder")
-    parser.add_argument("--output", type=Path, default=Path("benchmarks/results/memory.md"), help="markdown report")
+    parser.add_argument("--output", type=Path, default=Path("benchmarks/results/memory/summary.md"), help="markdown report")
     parser.add_argument("--measure", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--env", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, default=None, help=argparse.SUPPRESS)

@@ -5,7 +5,7 @@ import torch as th
 from torch import nn
 
 from sb3_stabq.common.ensemble import EnsembleLinear, EnsembleMLP, EnsembleResidualMLP
-from sb3_stabq.common.layers import FeatureGroupNorm, make_norm, normalized_mlp
+from sb3_stabq.common.layers import FeatureGroupNorm, group_count, make_norm, normalized_mlp
 
 
 def test_group_norm_equals_torch_group_norm_without_affine():
@@ -25,9 +25,28 @@ def test_norm_has_no_parameters():
     assert list(make_norm("group", 256).parameters()) == []
 
 
-def test_group_count_that_does_not_divide_width_names_both():
-    with pytest.raises(ValueError, match=r"16 groups.*width 100"):
+@pytest.mark.parametrize(
+    ("width", "groups"),
+    [(256, 16), (400, 20), (300, 15), (1024, 32), (64, 8), (32, 4), (16, 4), (12, 3), (8, 2), (7, 1), (2, 1)],
+)
+def test_group_rule_takes_the_divisor_nearest_the_square_root(width, groups):
+    assert group_count(width) == groups
+    assert width // groups >= 2
+    assert make_norm("group", width).n_groups == groups
+
+
+def test_explicit_group_count_is_used_or_refused_with_what_to_change():
+    assert group_count(256, 16) == 16 and group_count(400, 16) == 16
+    with pytest.raises(ValueError, match=r"norm_groups=16 cannot split a layer of width 100.*norm_groups=None.*10 for width"):
         FeatureGroupNorm(100, 16)
+    with pytest.raises(ValueError, match=r"norm_groups=16 cannot split a layer of width 16 into groups of at least 2"):
+        make_norm("group", 16, 16)  # groups of one feature: every output would be 0
+
+
+@pytest.mark.parametrize("norm", ["group", "layer"])
+def test_a_normalized_layer_of_one_feature_is_refused(norm):
+    with pytest.raises(ValueError, match=r"width 1 would output only zeros.*=None"):
+        make_norm(norm, 1)
 
 
 def test_unknown_norm_is_rejected():

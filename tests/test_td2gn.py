@@ -146,9 +146,9 @@ def test_asymmetry_outside_open_interval_fails_at_construction(alpha):
         TD2GN("MlpPolicy", "Pendulum-v1", asymmetry=alpha)
 
 
-def test_group_count_not_dividing_width_fails_at_construction():
-    with pytest.raises(ValueError, match=r"16 groups.*width 100"):
-        TD2GN("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[100, 100]))
+def test_explicit_group_count_not_dividing_width_fails_at_construction():
+    with pytest.raises(ValueError, match=r"norm_groups=16 cannot split a layer of width 100.*norm_groups=None"):
+        TD2GN("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[100, 100], norm_groups=16))
 
 
 def test_n_critics_below_one_fails_at_construction():
@@ -168,9 +168,10 @@ def test_unknown_policy_and_norm_are_rejected():
         TD2GN("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(critic_norm="batch"))
 
 
-def test_bad_tau_is_rejected():
-    with pytest.raises(ValueError, match=r"tau=0 must be in \(0, 1\]"):
-        TD2GN("MlpPolicy", "Pendulum-v1", tau=0)
+@pytest.mark.parametrize("tau", [-0.1, 1.5])
+def test_bad_tau_is_rejected(tau):
+    with pytest.raises(ValueError, match=rf"tau={tau} must be in \[0, 1\]"):
+        TD2GN("MlpPolicy", "Pendulum-v1", tau=tau)
 
 
 def test_aql_requires_asymmetry_and_one_critic():

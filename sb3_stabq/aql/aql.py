@@ -17,13 +17,13 @@ class AQL(TD2GN):
     :param policy: ``"MlpPolicy"``, ``"MultiInputPolicy"`` or a policy class
     :param env: the environment
     :param asymmetry: alpha in (0, 1); larger penalizes over-estimation more
-    :param kwargs: every other argument of :class:`~sb3_stabq.TD2GN`; ``policy_kwargs["n_critics"]`` must be 1
+    :param kwargs: every other argument of :class:`~sb3_stabq.TD2GN`; ``policy_kwargs["n_critics"]``, if
+        given, must be 1
     """
 
     def __init__(self, policy: Any, env: Any, asymmetry: float | None = None, **kwargs: Any) -> None:
-        policy_kwargs = {"n_critics": 1, **(kwargs.pop("policy_kwargs", None) or {})}
         # A missing asymmetry is reported by _setup_model (which load() also runs, after restoring it).
-        super().__init__(policy, env, asymmetry=asymmetry, policy_kwargs=policy_kwargs, **kwargs)  # type: ignore[arg-type]
+        super().__init__(policy, env, asymmetry=asymmetry, **kwargs)  # type: ignore[arg-type]
 
     def _setup_model(self) -> None:
         if self.asymmetry is None:
@@ -31,9 +31,12 @@ class AQL(TD2GN):
                 "AQL needs asymmetry=alpha in (0, 1), e.g. AQL('MlpPolicy', env, asymmetry=0.6): it is tuned per "
                 "environment (thesis table 3.1). asymmetry=0.5 is the symmetric loss of DDPG."
             )
-        if self.policy_kwargs.get("n_critics") != 1:
+        if self.policy_kwargs.get("n_critics", 1) != 1:
             raise ValueError(
                 f"AQL uses one critic, got policy_kwargs n_critics={self.policy_kwargs.get('n_critics')}: "
                 "for an asymmetric loss on a critic ensemble use TD2GN(..., asymmetry=alpha)."
             )
         super()._setup_model()
+
+    def _algorithm_policy_kwargs(self) -> dict[str, Any]:
+        return {**super()._algorithm_policy_kwargs(), "n_critics": 1}

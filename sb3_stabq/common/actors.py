@@ -25,7 +25,7 @@ class MlpActorBase(BasePolicy):
     :param features_extractor: network that turns observations into features
     :param features_dim: size of the features
     :param actor_norm: ``None`` (default), ``"group"`` or ``"layer"``
-    :param norm_groups: groups of the GroupNorm
+    :param norm_groups: groups of the GroupNorm (``None``: the thesis' rule, see ``group_count``)
     :param normalize_images: whether to divide image observations by 255
     """
 
@@ -37,7 +37,7 @@ class MlpActorBase(BasePolicy):
         features_extractor: BaseFeaturesExtractor,
         features_dim: int,
         actor_norm: NormType = None,
-        norm_groups: int = 16,
+        norm_groups: int | None = None,
         normalize_images: bool = True,
     ) -> None:
         super().__init__(

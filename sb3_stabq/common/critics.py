@@ -25,11 +25,13 @@ class EnsembleCritic(BaseModel):
     :param features_dim: size of the features
     :param n_critics: ensemble size (2 = twin critics, 1 = DDPG / AQL)
     :param critic_norm: ``"group"``, ``"layer"`` or ``None``, after every hidden Linear
-    :param norm_groups: groups of the GroupNorm
+    :param norm_groups: groups of the GroupNorm (``None``: the thesis' rule, see ``group_count``)
     :param critic_arch: ``"mlp"`` or ``"residual"`` (thesis 2.2)
     :param n_blocks: residual blocks for ``critic_arch="residual"``
     :param residual_widths: (inner, block) widths of a residual block
     :param normalize_images: whether to divide image observations by 255
+    :param share_features_extractor: whether ``features_extractor`` is the actor's; the critic then computes
+        its features without gradient, so that only the actor loss trains the extractor (as SB3's TD3/SAC)
     """
 
     def __init__(
@@ -41,17 +43,19 @@ class EnsembleCritic(BaseModel):
         features_dim: int,
         n_critics: int = 2,
         critic_norm: NormType = "group",
-        norm_groups: int = 16,
+        norm_groups: int | None = None,
         critic_arch: CriticArch = "mlp",
         n_blocks: int = 1,
         residual_widths: tuple[int, int] = RESIDUAL_WIDTHS,
         normalize_images: bool = True,
+        share_features_extractor: bool = False,
     ) -> None:
         super().__init__(
             observation_space, action_space, features_extractor=features_extractor, normalize_images=normalize_images
         )
         check_critic_config(n_critics, critic_norm, critic_arch)
         self.n_critics = n_critics
+        self.share_features_extractor = share_features_extractor
         input_dim = features_dim + get_action_dim(action_space)
         if critic_arch == "mlp":
             self.q_net: EnsembleMLP | EnsembleResidualMLP = EnsembleMLP(
@@ -62,7 +66,8 @@ class EnsembleCritic(BaseModel):
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """:return: ``(n_critics, batch, 1)`` Q-values"""
-        features = self.extract_features(obs, self.features_extractor)  # type: ignore[arg-type]
+        with th.set_grad_enabled(th.is_grad_enabled() and not self.share_features_extractor):
+            features = self.extract_features(obs, self.features_extractor)  # type: ignore[arg-type]
         return self.q_net(th.cat([features, actions], dim=-1))
 
 

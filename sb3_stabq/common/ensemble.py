@@ -55,7 +55,9 @@ class EnsembleLinear(nn.Module):
         return f"n_members={self.n_members}, in_features={self.in_features}, out_features={self.out_features}"
 
 
-def _normalized_layer(n_members: int, in_features: int, out_features: int, norm: NormType, n_groups: int) -> list[nn.Module]:
+def _normalized_layer(
+    n_members: int, in_features: int, out_features: int, norm: NormType, n_groups: int | None
+) -> list[nn.Module]:
     """``EnsembleLinear -> Norm -> ReLU``."""
     return [EnsembleLinear(n_members, in_features, out_features), make_norm(norm, out_features, n_groups), nn.ReLU()]
 
@@ -68,10 +70,10 @@ class EnsembleMLP(nn.Module):
     :param input_dim: size of the (features, action) input
     :param net_arch: hidden widths
     :param norm: ``"group"``, ``"layer"`` or ``None``
-    :param n_groups: groups of the GroupNorm
+    :param n_groups: groups of the GroupNorm (``None``: the thesis' rule, see ``group_count``)
     """
 
-    def __init__(self, n_members: int, input_dim: int, net_arch: list[int], norm: NormType, n_groups: int) -> None:
+    def __init__(self, n_members: int, input_dim: int, net_arch: list[int], norm: NormType, n_groups: int | None) -> None:
         super().__init__()
         layers: list[nn.Module] = []
         for width in net_arch:
@@ -92,10 +94,10 @@ class EnsembleResidualBlock(nn.Module):
     :param n_members: number of critics
     :param widths: (inner width, block width), ``(2048, 1024)`` in the thesis
     :param norm: ``"group"``, ``"layer"`` or ``None``
-    :param n_groups: groups of the GroupNorm
+    :param n_groups: groups of the GroupNorm (``None``: the thesis' rule, see ``group_count``)
     """
 
-    def __init__(self, n_members: int, widths: tuple[int, int], norm: NormType, n_groups: int) -> None:
+    def __init__(self, n_members: int, widths: tuple[int, int], norm: NormType, n_groups: int | None) -> None:
         super().__init__()
         inner, outer = widths
         self.branch = nn.Sequential(
@@ -117,7 +119,7 @@ class EnsembleResidualMLP(nn.Module):
     :param input_dim: size of the (features, action) input
     :param n_blocks: number of residual blocks
     :param norm: ``"group"``, ``"layer"`` or ``None``
-    :param n_groups: groups of the GroupNorm
+    :param n_groups: groups of the GroupNorm (``None``: the thesis' rule, see ``group_count``)
     :param widths: (inner width, block width) of a block
     """
 
@@ -127,7 +129,7 @@ class EnsembleResidualMLP(nn.Module):
         input_dim: int,
         n_blocks: int,
         norm: NormType,
-        n_groups: int,
+        n_groups: int | None,
         widths: tuple[int, int] = RESIDUAL_WIDTHS,
     ) -> None:
         super().__init__()

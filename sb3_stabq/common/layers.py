@@ -20,6 +20,37 @@ HIDDEN_GAIN = math.sqrt(2.0)
 NORM_EPS = 1e-5
 
 
+def group_count(width: int, norm_groups: int | None = None) -> int:
+    """
+    The number of groups of a GroupNorm over ``width`` features.
+
+    ``norm_groups=None`` (the default) applies the thesis' rule (section 3.3: "16 groups because the size of the
+    layer is 256, whose square root is 16"): the divisor of ``width`` nearest its square root, with at least two
+    features per group; the larger divisor on a tie. 256 -> 16 groups of 16, 400 -> 20 of 20, 300 -> 15 of 20,
+    64 -> 8 of 8, 16 -> 4 of 4, 12 -> 3 of 4, 8 -> 2 of 4, a prime width -> 1 group (LayerNorm).
+    An int is used as given for every layer: it must divide each width into groups of at least two features.
+    A group of one feature always normalizes to 0 (the layer would output a constant), so it is an error.
+
+    :param width: features of the layer
+    :param norm_groups: ``None`` for the rule above, or the number of groups
+    """
+    if width < 2:
+        raise ValueError(
+            f"A normalized layer of width {width} would output only zeros (a group of one feature normalizes to 0): "
+            "use a width of at least 2 or no normalization (critic_norm=None / actor_norm=None)."
+        )
+    if norm_groups is None:
+        divisors = [g for g in range(1, width // 2 + 1) if width % g == 0]
+        return min(divisors, key=lambda g: (abs(g - math.sqrt(width)), -g))
+    if norm_groups < 1 or width % norm_groups != 0 or width // norm_groups < 2:
+        raise ValueError(
+            f"norm_groups={norm_groups} cannot split a layer of width {width} into groups of at least 2 features: "
+            f"use norm_groups=None to pick each layer's groups by the thesis' rule ({group_count(width)} for width "
+            f"{width}), or a divisor of every width of net_arch that leaves at least 2 features per group."
+        )
+    return norm_groups
+
+
 class FeatureGroupNorm(nn.Module):
     """
     GroupNorm over the last dimension of a tensor of any rank, without affine parameters.
@@ -29,18 +60,13 @@ class FeatureGroupNorm(nn.Module):
     ``n_groups=1`` is LayerNorm.
 
     :param width: number of features
-    :param n_groups: number of groups the features are split into (must divide ``width``)
+    :param n_groups: number of groups the features are split into (see :func:`group_count`)
     """
 
     def __init__(self, width: int, n_groups: int) -> None:
         super().__init__()
-        if n_groups < 1 or width % n_groups != 0:
-            raise ValueError(
-                f"A normalization with {n_groups} groups cannot split a layer of width {width}: "
-                f"choose norm_groups that divides {width} (e.g. 16 for width 256) or a width divisible by {n_groups}."
-            )
         self.width = width
-        self.n_groups = n_groups
+        self.n_groups = group_count(width, n_groups)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
         grouped = x.unflatten(-1, (self.n_groups, self.width // self.n_groups))
@@ -50,16 +76,16 @@ class FeatureGroupNorm(nn.Module):
         return f"width={self.width}, n_groups={self.n_groups}, eps={NORM_EPS}, affine=False"
 
 
-def make_norm(norm: NormType, width: int, n_groups: int = 16) -> nn.Module:
+def make_norm(norm: NormType, width: int, n_groups: int | None = None) -> nn.Module:
     """
     The normalization that follows a hidden Linear layer.
 
-    :param norm: ``"group"`` (GroupNorm with ``n_groups`` groups), ``"layer"`` (LayerNorm) or ``None``
+    :param norm: ``"group"`` (GroupNorm, groups by :func:`group_count`), ``"layer"`` (LayerNorm) or ``None``
     :param width: width of the layer being normalized
-    :param n_groups: groups for ``"group"``
+    :param n_groups: groups for ``"group"``: ``None`` for the thesis' rule, or a number
     """
     if norm == "group":
-        return FeatureGroupNorm(width, n_groups)
+        return FeatureGroupNorm(width, group_count(width, n_groups))
     if norm == "layer":
         return FeatureGroupNorm(width, 1)
     if norm is None:
@@ -75,14 +101,14 @@ def orthogonal_linear(in_features: int, out_features: int, gain: float = HIDDEN_
     return layer
 
 
-def normalized_mlp(input_dim: int, net_arch: list[int], norm: NormType = None, n_groups: int = 16) -> nn.Sequential:
+def normalized_mlp(input_dim: int, net_arch: list[int], norm: NormType = None, n_groups: int | None = None) -> nn.Sequential:
     """
     Hidden layers ``Linear -> Norm -> ReLU`` for each width in ``net_arch`` (no output layer).
 
     :param input_dim: size of the input
     :param net_arch: widths of the hidden layers
     :param norm: normalization after each Linear, see :func:`make_norm`
-    :param n_groups: groups of the GroupNorm
+    :param n_groups: groups of the GroupNorm (``None``: the rule of :func:`group_count`)
     """
     layers: list[nn.Module] = []
     for width in net_arch:

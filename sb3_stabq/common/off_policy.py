@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import io
+import json
 import pathlib
 import pickle
 import zipfile
@@ -22,6 +23,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.save_util import open_path
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples
+from stable_baselines3.common.utils import get_parameters_by_name
 
 from sb3_stabq.common.critics import EnsembleCritic
 from sb3_stabq.common.losses import check_asymmetry, ensemble_critic_loss, twin_min_td_target
@@ -30,7 +32,7 @@ from sb3_stabq.common.policies import EnsembleCriticPolicy
 SelfEnsembleCriticAlgorithm = TypeVar("SelfEnsembleCriticAlgorithm", bound="EnsembleCriticAlgorithm")
 NonFinitePolicy = Literal["raise", "skip"]
 # What reading a damaged zip / pickle / torch file raises, deep inside zipfile, pickle or torch.
-_DAMAGED_FILE_ERRORS = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, RuntimeError, zlib.error)
+_DAMAGED_FILE_ERRORS = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, RuntimeError, zlib.error, json.JSONDecodeError)
 
 
 class NonFiniteLossError(FloatingPointError):
@@ -62,6 +64,29 @@ def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> None:
         raise zipfile.BadZipFile(f"the archive lacks {sorted(missing)}")
 
 
+def saved_algorithm_name(path: str | pathlib.Path | io.BufferedIOBase) -> str | None:
+    """The class name a model file was saved by (``None`` for files saved before it was recorded)."""
+    file = open_path(path, "r", suffix="zip")
+    start = file.tell()
+    try:
+        with zipfile.ZipFile(file) as archive:
+            data = json.loads(archive.read("data"))
+    finally:
+        file.seek(start)
+        if not isinstance(path, io.BufferedIOBase):
+            file.close()
+    name = data.get("algorithm_name")
+    return name if isinstance(name, str) else None
+
+
+def _load_error(cls: type, path: Any, error: Exception) -> ModelLoadError:
+    return ModelLoadError(
+        f"Could not load a {cls.__name__} model from {path}: the file is truncated, corrupted or not a model "
+        f"saved with {cls.__name__}.save() ({type(error).__name__}: {error}). "
+        "Load an intact copy, e.g. the latest checkpoint."
+    )
+
+
 class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     """
     Base of TD2GN, AQL and SACLite: an actor trained against a normalized critic ensemble.
@@ -90,13 +115,22 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
 
     def _setup_model(self) -> None:
         self.asymmetry = check_asymmetry(self.asymmetry)
-        if not 0.0 < self.tau <= 1.0:
-            raise ValueError(f"tau={self.tau!r} must be in (0, 1]: 0.005 is the usual EMA rate, 1.0 means no target network.")
+        if not 0.0 <= self.tau <= 1.0:
+            raise ValueError(
+                f"tau={self.tau!r} must be in [0, 1]: 0.005 is the usual EMA rate, 1.0 means no target network, "
+                "0 a frozen one."
+            )
         if self.on_non_finite not in ("raise", "skip"):
             raise ValueError(f"on_non_finite={self.on_non_finite!r}: use 'raise' (stop training) or 'skip' (skip the update).")
-        # The target critic exists only when it differs from the online one.
-        self.policy_kwargs = {**self.policy_kwargs, "use_target_critic": self.tau < 1.0}
-        super()._setup_model()
+        self.algorithm_name = self._algorithm_family()  # saved, so that load() can name the class a file needs
+        # The policy gets the algorithm's own settings on top of the user's policy_kwargs, which stay as given
+        # (SB3's load(path, policy_kwargs=...) compares them with the saved ones).
+        user_policy_kwargs = self.policy_kwargs
+        self.policy_kwargs = {**user_policy_kwargs, **self._algorithm_policy_kwargs()}
+        try:
+            super()._setup_model()
+        finally:
+            self.policy_kwargs = user_policy_kwargs
         self.actor = self.policy.actor
         self.critic = self.policy.critic
         self.critic_target = self.policy.critic_target
@@ -104,6 +138,20 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         self._critic_target_params: list[th.Tensor] = (
             [] if self.critic_target is None else list(self.critic_target.parameters())
         )
+        # Running statistics (BatchNorm in a features extractor) are copied to the target, as SB3's TD3/SAC do.
+        self._critic_stats = get_parameters_by_name(self.critic, ["running_"])
+        self._critic_target_stats = (
+            [] if self.critic_target is None else get_parameters_by_name(self.critic_target, ["running_"])
+        )
+
+    @classmethod
+    def _algorithm_family(cls) -> str:
+        """The package's algorithm this class is (itself, or the one a user's subclass derives from)."""
+        return next(klass.__name__ for klass in cls.__mro__ if klass.__module__.startswith("sb3_stabq."))
+
+    def _algorithm_policy_kwargs(self) -> dict[str, Any]:
+        """Policy arguments that follow from the algorithm's own: the target critic exists only when ``tau < 1``."""
+        return {"use_target_critic": self.tau < 1.0}
 
     def _critic_step(
         self, data: ReplayBufferSamples | DictReplayBufferSamples, next_actions: th.Tensor
@@ -160,7 +208,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     @th.no_grad()
     def _update_target(self) -> None:
         """
-        EMA of the critic: ``target <- (1 - tau) * target + tau * online``, one fused call for all tensors.
+        EMA of the critic: ``target <- (1 - tau) * target + tau * online``, one fused call for all tensors;
+        running statistics (BatchNorm) are copied.
 
         Under ``no_grad``: in grad mode, the in-place lerp with the online parameters (which require grad)
         would record a ``LerpBackward`` node on every target parameter at every update, each holding the
@@ -169,6 +218,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         """
         if self._critic_target_params:
             th._foreach_lerp_(self._critic_target_params, self._critic_params, self.tau)
+        if self._critic_target_stats:
+            th._foreach_copy_(self._critic_target_stats, self._critic_stats)
 
     def _record_train_stats(self, stats: dict[str, list[th.Tensor]]) -> None:
         """Log the means of per-gradient-step statistics with one conversion per call of ``train``."""
@@ -201,16 +252,24 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     def load(  # type: ignore[override]
         cls: type[SelfEnsembleCriticAlgorithm], path: str | pathlib.Path | io.BufferedIOBase, *args: Any, **kwargs: Any
     ) -> SelfEnsembleCriticAlgorithm:
-        """SB3's ``load``, with a clear :class:`ModelLoadError` for a truncated or corrupted file."""
+        """
+        SB3's ``load``, with a clear :class:`ModelLoadError` for a truncated or corrupted file, and a
+        ``ValueError`` naming the right class for a file saved by another algorithm (e.g. TD2GN into AQL).
+        """
         try:
             check_saved_model(path)
+            saved_by = saved_algorithm_name(path)
+        except _DAMAGED_FILE_ERRORS as error:
+            raise _load_error(cls, path, error) from error
+        if saved_by is not None and saved_by != cls._algorithm_family():
+            raise ValueError(
+                f"{path} holds a model saved by {saved_by}, which {cls.__name__} cannot load: load it with "
+                f"{saved_by}.load(path) (from sb3_stabq import {saved_by})."
+            )
+        try:
             return super().load(path, *args, **kwargs)
         except _DAMAGED_FILE_ERRORS as error:
-            raise ModelLoadError(
-                f"Could not load a {cls.__name__} model from {path}: the file is truncated, corrupted or not a model "
-                f"saved with {cls.__name__}.save() ({type(error).__name__}: {error}). "
-                "Load an intact copy, e.g. the latest checkpoint."
-            ) from error
+            raise _load_error(cls, path, error) from error
 
     def load_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase, truncate_last_traj: bool = True) -> None:
         """SB3's ``load_replay_buffer``, with a clear :class:`ModelLoadError` for a truncated or corrupted file."""
@@ -230,6 +289,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             "critic_target",
             "_critic_params",
             "_critic_target_params",
+            "_critic_stats",
+            "_critic_target_stats",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

@@ -11,6 +11,7 @@ from stable_baselines3.common.torch_layers import (
     BaseFeaturesExtractor,
     CombinedExtractor,
     FlattenExtractor,
+    NatureCNN,
     get_actor_critic_arch,
 )
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
@@ -29,11 +30,13 @@ _MODE_INDEPENDENT_TYPES = (
     nn.Tanh,
     nn.Identity,
     nn.Flatten,
+    nn.Conv2d,
     nn.Sequential,
     nn.ModuleList,
     nn.ModuleDict,
     FlattenExtractor,
     CombinedExtractor,
+    NatureCNN,
 )
 
 
@@ -51,22 +54,28 @@ class EnsembleCriticPolicy(BasePolicy):
     :param action_space: action space
     :param lr_schedule: learning rate schedule
     :param net_arch: hidden widths, a list for both networks or ``dict(pi=[...], qf=[...])``; default [256, 256]
-    :param features_extractor_class: features extractor (``FlattenExtractor``, ``CombinedExtractor`` for Dict)
+    :param features_extractor_class: features extractor; ``None`` takes the policy's default
+        (``FlattenExtractor``; ``CombinedExtractor`` for the MultiInput policies, ``NatureCNN`` for the Cnn ones)
     :param features_extractor_kwargs: its keyword arguments
     :param normalize_images: whether to divide image observations by 255
     :param optimizer_class: optimizer of actor and critic (Adam)
     :param optimizer_kwargs: its keyword arguments, without the learning rate
     :param n_critics: critics in the ensemble; the TD target takes their minimum
     :param critic_norm: ``"group"`` (default), ``"layer"`` or ``None`` after every hidden Linear of the critic
-    :param norm_groups: groups of the GroupNorm (16: sqrt of the width 256, thesis 3.3)
+    :param norm_groups: groups of every GroupNorm; ``None`` (default) picks each layer's by the thesis' rule,
+        the divisor of its width nearest the square root (16 for width 256, thesis 3.3; see ``group_count``)
     :param critic_arch: ``"mlp"`` or ``"residual"`` (thesis 2.2, ``n_blocks`` blocks of widths 2048/1024)
     :param n_blocks: residual blocks
     :param residual_widths: (inner, block) widths of a residual block
     :param use_target_critic: keep an EMA copy of the critic for the TD target (set by the algorithm from tau)
     :param actor_norm: normalization of the actor's hidden layers (``None`` by default, as in the thesis)
     :param actor_kwargs: further arguments of ``actor_class`` (``n_flow_layers`` for CNF, ``latent_dim`` for VQL)
+    :param share_features_extractor: as in SB3's TD3/SAC: the critic uses the actor's features extractor, which
+        then learns from the actor loss only (the critic computes its features without gradient); the target
+        critic keeps its own EMA copy. ``False`` (default): actor and critic each have their own.
     """
 
+    default_features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor
     actor_class: type[MlpActorBase]
     actor: MlpActorBase
     critic: EnsembleCritic
@@ -78,20 +87,21 @@ class EnsembleCriticPolicy(BasePolicy):
         action_space: spaces.Box,
         lr_schedule: Schedule,
         net_arch: list[int] | dict[str, list[int]] | None = None,
-        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_class: type[BaseFeaturesExtractor] | None = None,
         features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
         n_critics: int = 2,
         critic_norm: NormType = "group",
-        norm_groups: int = 16,
+        norm_groups: int | None = None,
         critic_arch: CriticArch = "mlp",
         n_blocks: int = 1,
         residual_widths: tuple[int, int] = RESIDUAL_WIDTHS,
         use_target_critic: bool = True,
         actor_norm: NormType = None,
         actor_kwargs: dict[str, Any] | None = None,
+        share_features_extractor: bool = False,
     ) -> None:
         if optimizer_class in (th.optim.Adam, th.optim.AdamW):
             # One multi-tensor kernel per update instead of a Python loop over parameters (same formula).
@@ -99,7 +109,7 @@ class EnsembleCriticPolicy(BasePolicy):
         super().__init__(
             observation_space,
             action_space,
-            features_extractor_class,
+            features_extractor_class or self.default_features_extractor_class,
             features_extractor_kwargs,
             optimizer_class=optimizer_class,
             optimizer_kwargs=optimizer_kwargs,
@@ -112,6 +122,7 @@ class EnsembleCriticPolicy(BasePolicy):
         self.use_target_critic = use_target_critic
         self.actor_norm = actor_norm
         self.actor_kwargs = actor_kwargs or {}
+        self.share_features_extractor = share_features_extractor
         self.critic_kwargs: dict[str, Any] = {
             "observation_space": self.observation_space,
             "action_space": self.action_space,
@@ -141,15 +152,22 @@ class EnsembleCriticPolicy(BasePolicy):
         )
         return self.actor_class(**actor_kwargs).to(self.device)
 
-    def make_critic(self) -> EnsembleCritic:
-        critic_kwargs = self._update_features_extractor(self.critic_kwargs, None)
-        return EnsembleCritic(**critic_kwargs).to(self.device)
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> EnsembleCritic:
+        """Build a critic ensemble, with its own features extractor unless ``features_extractor`` is given."""
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return EnsembleCritic(**critic_kwargs, share_features_extractor=features_extractor is not None).to(self.device)
 
     def _build(self, lr_schedule: Schedule) -> None:
         self.actor = self.make_actor()
         self.actor.optimizer = self.optimizer_class(self.actor.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
-        self.critic = self.make_critic()
-        self.critic.optimizer = self.optimizer_class(self.critic.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+        if self.share_features_extractor:
+            self.critic = self.make_critic(features_extractor=self.actor.features_extractor)
+            # The shared extractor is trained by the actor's optimizer only (as in SB3's TD3/SAC).
+            critic_parameters = [p for name, p in self.critic.named_parameters() if "features_extractor" not in name]
+        else:
+            self.critic = self.make_critic()
+            critic_parameters = list(self.critic.parameters())
+        self.critic.optimizer = self.optimizer_class(critic_parameters, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self._mode_dependent = not all(_mode_independent(module) for module in self.modules())
         self.critic_target = None
         if self.use_target_critic:
@@ -171,6 +189,7 @@ class EnsembleCriticPolicy(BasePolicy):
             use_target_critic=self.use_target_critic,
             actor_norm=self.actor_norm,
             actor_kwargs=self.actor_kwargs,
+            share_features_extractor=self.share_features_extractor,
             **{
                 key: critic_kwargs[key]
                 for key in ("n_critics", "critic_norm", "norm_groups", "critic_arch", "n_blocks", "residual_widths")
@@ -190,12 +209,3 @@ class EnsembleCriticPolicy(BasePolicy):
             self.actor.set_training_mode(mode)
             self.critic.set_training_mode(mode)
         self.training = mode
-
-
-class MultiInputMixin:
-    """Put before a policy class: ``CombinedExtractor`` becomes the default, for Dict observations."""
-
-    def __init__(
-        self, *args: Any, features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor, **kwargs: Any
-    ) -> None:
-        super().__init__(*args, features_extractor_class=features_extractor_class, **kwargs)  # type: ignore[call-arg]

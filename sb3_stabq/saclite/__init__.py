@@ -1,5 +1,8 @@
 from sb3_stabq.saclite.policies import (
     CNFPolicy,
+    CnnCNFPolicy,
+    CnnPolicy,
+    CnnVQLPolicy,
     MlpPolicy,
     MultiInputCNFPolicy,
     MultiInputPolicy,
@@ -11,6 +14,9 @@ from sb3_stabq.saclite.saclite import SACLite
 
 __all__ = [
     "CNFPolicy",
+    "CnnCNFPolicy",
+    "CnnPolicy",
+    "CnnVQLPolicy",
     "MlpPolicy",
     "MultiInputCNFPolicy",
     "MultiInputPolicy",

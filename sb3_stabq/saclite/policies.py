@@ -11,6 +11,7 @@ from abc import abstractmethod
 from typing import Any
 
 import torch as th
+from stable_baselines3.common.torch_layers import CombinedExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs
 from torch import nn
 
@@ -25,7 +26,7 @@ from sb3_stabq.common.distributions import (
 )
 from sb3_stabq.common.flows import ConditionalRealNVP
 from sb3_stabq.common.layers import normalized_mlp, orthogonal_linear
-from sb3_stabq.common.policies import EnsembleCriticPolicy, MultiInputMixin
+from sb3_stabq.common.policies import EnsembleCriticPolicy
 
 
 class GaussianHead(nn.Module):
@@ -228,16 +229,40 @@ class VQLPolicy(SACLitePolicy):
     actor_class = VQLActor
 
 
-class MultiInputPolicy(MultiInputMixin, SACLitePolicy):
-    """Squashed-Gaussian SACLite policy for Dict observations."""
+class CnnPolicy(SACLitePolicy):
+    """Squashed-Gaussian SACLite policy for image observations (``NatureCNN`` features)."""
+
+    default_features_extractor_class = NatureCNN
 
 
-class MultiInputCNFPolicy(MultiInputMixin, CNFPolicy):
-    """CNF SACLite policy for Dict observations."""
+class CnnCNFPolicy(CNFPolicy):
+    """CNF SACLite policy for image observations (``NatureCNN`` features)."""
+
+    default_features_extractor_class = NatureCNN
 
 
-class MultiInputVQLPolicy(MultiInputMixin, VQLPolicy):
-    """VQL SACLite policy for Dict observations."""
+class CnnVQLPolicy(VQLPolicy):
+    """VQL SACLite policy for image observations (``NatureCNN`` features)."""
+
+    default_features_extractor_class = NatureCNN
+
+
+class MultiInputPolicy(SACLitePolicy):
+    """Squashed-Gaussian SACLite policy for Dict observations (``CombinedExtractor``)."""
+
+    default_features_extractor_class = CombinedExtractor
+
+
+class MultiInputCNFPolicy(CNFPolicy):
+    """CNF SACLite policy for Dict observations (``CombinedExtractor``)."""
+
+    default_features_extractor_class = CombinedExtractor
+
+
+class MultiInputVQLPolicy(VQLPolicy):
+    """VQL SACLite policy for Dict observations (``CombinedExtractor``)."""
+
+    default_features_extractor_class = CombinedExtractor
 
 
 MlpPolicy = SACLitePolicy

@@ -14,6 +14,9 @@ from sb3_stabq.common.losses import entropy_coef_loss, max_entropy_actor_loss
 from sb3_stabq.common.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
 from sb3_stabq.saclite.policies import (
     CNFPolicy,
+    CnnCNFPolicy,
+    CnnPolicy,
+    CnnVQLPolicy,
     MlpPolicy,
     MultiInputCNFPolicy,
     MultiInputPolicy,
@@ -32,13 +35,14 @@ class SACLite(EnsembleCriticAlgorithm):
     ``E_{a ~ pi(.|s)}[mean_i Q_i(s, a) - beta * log pi(a|s)]``.
 
     :param policy: ``"MlpPolicy"`` (squashed Gaussian), ``"CNFPolicy"`` (normalizing flow), ``"VQLPolicy"``
-        (variational), their ``MultiInput`` variants, or a :class:`SACLitePolicy` subclass
+        (variational), their ``Cnn`` (images) and ``MultiInput`` (Dict) variants (``"CnnPolicy"``,
+        ``"CnnCNFPolicy"``, ``"MultiInputPolicy"``, ...), or a :class:`SACLitePolicy` subclass
     :param env: the environment
     :param learning_rate: Adam learning rate of actor, critic and entropy coefficient
     :param buffer_size: replay buffer size
     :param learning_starts: steps of uniform random actions before learning starts
     :param batch_size: minibatch size
-    :param tau: EMA rate of the target critic; ``1.0`` means no target network
+    :param tau: EMA rate of the target critic; ``1.0`` means no target network, ``0`` a frozen one
     :param gamma: discount factor
     :param train_freq: update the model every ``train_freq`` steps
     :param gradient_steps: gradient steps after each rollout
@@ -67,6 +71,9 @@ class SACLite(EnsembleCriticAlgorithm):
         "MlpPolicy": MlpPolicy,
         "CNFPolicy": CNFPolicy,
         "VQLPolicy": VQLPolicy,
+        "CnnPolicy": CnnPolicy,
+        "CnnCNFPolicy": CnnCNFPolicy,
+        "CnnVQLPolicy": CnnVQLPolicy,
         "MultiInputPolicy": MultiInputPolicy,
         "MultiInputCNFPolicy": MultiInputCNFPolicy,
         "MultiInputVQLPolicy": MultiInputVQLPolicy,

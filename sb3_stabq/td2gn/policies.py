@@ -5,11 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 import torch as th
+from stable_baselines3.common.torch_layers import CombinedExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs
 
 from sb3_stabq.common.actors import MlpActorBase
 from sb3_stabq.common.layers import orthogonal_linear
-from sb3_stabq.common.policies import EnsembleCriticPolicy, MultiInputMixin
+from sb3_stabq.common.policies import EnsembleCriticPolicy
 
 
 class DeterministicActor(MlpActorBase):
@@ -45,5 +46,13 @@ class TD2GNPolicy(EnsembleCriticPolicy):
 MlpPolicy = TD2GNPolicy
 
 
-class MultiInputPolicy(MultiInputMixin, TD2GNPolicy):
+class CnnPolicy(TD2GNPolicy):
+    """:class:`TD2GNPolicy` for image observations: ``NatureCNN`` features, the normalized critic on top."""
+
+    default_features_extractor_class = NatureCNN
+
+
+class MultiInputPolicy(TD2GNPolicy):
     """:class:`TD2GNPolicy` for Dict observations (``CombinedExtractor``), e.g. with ``HerReplayBuffer``."""
+
+    default_features_extractor_class = CombinedExtractor

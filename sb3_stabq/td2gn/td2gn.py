@@ -13,7 +13,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_stabq.common.losses import actor_q_loss
 from sb3_stabq.common.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
-from sb3_stabq.td2gn.policies import DeterministicActor, MlpPolicy, MultiInputPolicy, TD2GNPolicy
+from sb3_stabq.td2gn.policies import CnnPolicy, DeterministicActor, MlpPolicy, MultiInputPolicy, TD2GNPolicy
 
 
 def clipped_noise_action(mu: th.Tensor, noise_std: float, noise_clip: float) -> th.Tensor:
@@ -38,13 +38,14 @@ class TD2GN(EnsembleCriticAlgorithm):
     the EMA target critic (``tau < 1``) or the online critic under ``no_grad`` (``tau = 1``, no copy kept).
     The actor minimizes ``-mean_{i, batch} Q_i(s, a)`` with ``a`` drawn the same way from ``mu(s)``.
 
-    :param policy: ``"MlpPolicy"``, ``"MultiInputPolicy"`` or a :class:`TD2GNPolicy` subclass
+    :param policy: ``"MlpPolicy"``, ``"CnnPolicy"`` (images), ``"MultiInputPolicy"`` (Dict) or a :class:`TD2GNPolicy`
+        subclass
     :param env: the environment (a Gymnasium env, a VecEnv or a registered id)
     :param learning_rate: Adam learning rate of actor and critic (a float or a schedule)
     :param buffer_size: replay buffer size
     :param learning_starts: steps of uniform random actions before learning starts
     :param batch_size: minibatch size of each gradient step
-    :param tau: EMA rate of the target critic; ``1.0`` means no target network
+    :param tau: EMA rate of the target critic; ``1.0`` means no target network, ``0`` a frozen one
     :param gamma: discount factor
     :param train_freq: update the model every ``train_freq`` steps (or ``(n, "episode")``)
     :param gradient_steps: gradient steps after each rollout (``-1``: as many as environment steps)
@@ -72,6 +73,7 @@ class TD2GN(EnsembleCriticAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MlpPolicy,
+        "CnnPolicy": CnnPolicy,
         "MultiInputPolicy": MultiInputPolicy,
     }
     policy: TD2GNPolicy
