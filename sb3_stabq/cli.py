@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 ALGORITHMS = ("td2gn", "aql", "saclite")
 
@@ -19,20 +20,24 @@ def demo(algo: str, env_id: str, timesteps: int, seed: int, learning_starts: int
     import torch as th
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from sb3_stabq import AQL, TD2GN
+    from sb3_stabq import AQL, TD2GN, SACLite
 
     th.set_num_threads(1)
+    common: dict[str, Any] = {"learning_starts": learning_starts, "seed": seed}
+    model: TD2GN | SACLite
     if algo == "aql":
-        model: TD2GN = AQL(
-            "MlpPolicy", env_id, asymmetry=0.6 if asymmetry is None else asymmetry, learning_starts=learning_starts, seed=seed
-        )
+        model = AQL("MlpPolicy", env_id, asymmetry=0.6 if asymmetry is None else asymmetry, **common)
+    elif algo == "saclite":
+        model = SACLite("MlpPolicy", env_id, asymmetry=0.5 if asymmetry is None else asymmetry, **common)
     else:
-        model = TD2GN(
-            "MlpPolicy", env_id, asymmetry=0.5 if asymmetry is None else asymmetry, learning_starts=learning_starts, seed=seed
-        )
+        model = TD2GN("MlpPolicy", env_id, asymmetry=0.5 if asymmetry is None else asymmetry, **common)
+    print(f"Training {type(model).__name__} on {env_id}")
     model.learn(timesteps, progress_bar=True)
     mean_return, std_return = evaluate_policy(model, model.get_env(), n_eval_episodes=10)  # type: ignore[arg-type]
-    print(f"{algo} on {env_id} after {timesteps} steps: evaluated return {mean_return:.1f} +/- {std_return:.1f} (10 episodes)")
+    print(
+        f"{algo} ({type(model).__name__}) on {env_id} after {timesteps} steps: "
+        f"evaluated return {mean_return:.1f} +/- {std_return:.1f} (10 episodes)"
+    )
     return float(mean_return)  # type: ignore[arg-type]
 
 

@@ -57,6 +57,10 @@ def test_humanoid_v4_entry_is_found(tmp_path):
     config = dict(yaml.unsafe_load((tmp_path / "logs/td2gn/Humanoid-v4_1/Humanoid-v4/config.yml").read_text()))
     assert config["n_timesteps"] == 1e6 and config["policy"] == "MlpPolicy"
     assert "default" not in out.lower().split("hyperparameters")[0]
+    # The run's saved config shows the thesis' values it trained with (-params overrode two of them).
+    assert (config["learning_rate"], config["gamma"], config["tau"], config["actor_noise"]) == (3e-4, 0.99, 0.005, 0.2)
+    assert (config["learning_starts"], config["batch_size"]) == (100, 32)
+    assert "net_arch=[256, 256]" in config["policy_kwargs"] and "critic_norm='group'" in config["policy_kwargs"]
 
 
 def optimize(algo: str, storage: str, study: str, cwd: Path, n_trials: int = 2) -> subprocess.Popen:
@@ -102,6 +106,7 @@ def test_optimize_aql_records_the_asymmetry_and_exports_a_yaml_entry(tmp_path):
     assert entry["asymmetry"] == pytest.approx(best.params["asymmetry"])
     assert entry["policy"] == "MlpPolicy" and entry["n_timesteps"] == 20000.0
     assert entry["policy_kwargs"].startswith("dict(net_arch=")
+    assert "could not register" not in result.stderr and "circular import" not in result.stderr, result.stderr
 
 
 @pytest.mark.parametrize("kind", ["sqlite", "journal"])
@@ -161,3 +166,36 @@ def test_hyperparameter_files_cover_the_thesis_environments():
             assert all(0 < entry["asymmetry"] < 1 for entry in entries.values())
             assert entries["dm_control/dog-run-v0"]["asymmetry"] == 0.7
         assert entries["FetchReach-v4"]["replay_buffer_class"] == "HerReplayBuffer"
+
+
+def test_zoo_start_up_is_quiet_and_registers_the_optional_environments():
+    # Without PYTHONWARNINGS=ignore, as a user runs it: no GLFW DISPLAY warning, no Adroit notice.
+    env = {key: value for key, value in os.environ.items() if key not in ("PYTHONWARNINGS", "DISPLAY")}
+    result = subprocess.run([RL_ZOO3, "train", "--help"], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "DISPLAY" not in result.stderr and "Adroit" not in result.stderr, result.stderr
+    code = (
+        "import rl_zoo3, gymnasium as gym; print('dm_control/walker-walk-v0' in gym.registry, 'FetchReach-v4' in gym.registry)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert result.stdout.split() == ["True", "True"], result.stderr
+    assert "DISPLAY" not in result.stderr and "Adroit" not in result.stderr, result.stderr
+
+
+def test_a_discrete_action_env_gets_a_message_that_says_so(tmp_path):
+    result = subprocess.run(
+        [RL_ZOO3, "train", "--algo", "td2gn", "--env", "CartPole-v1", "-n", "10", "--log-folder", "logs"],
+        cwd=tmp_path, env=QUIET, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert result.returncode != 0
+    assert "td2gn needs a continuous (Box) action space, and CartPole-v1 has Discrete(2)" in result.stderr
+
+
+def test_a_continuous_env_without_an_entry_says_how_to_add_one(tmp_path):
+    result = subprocess.run(
+        [RL_ZOO3, "train", "--algo", "td2gn", "--env", "MountainCarContinuous-v0", "-n", "10", "--log-folder", "logs"],
+        cwd=tmp_path, env=QUIET, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert result.returncode != 0
+    assert "Hyperparameters not found for td2gn-MountainCarContinuous-v0" in result.stderr
+    assert "add an entry for MountainCarContinuous-v0" in result.stderr

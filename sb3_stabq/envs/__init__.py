@@ -1,6 +1,9 @@
 """Environments of the thesis: Navigation-ND, DeepMind Control (through shimmy) and Gymnasium-Robotics."""
 
+import contextlib
 import importlib
+import io
+import warnings
 
 import gymnasium as gym
 
@@ -16,7 +19,11 @@ def register_optional_envs() -> list[str]:
     registered = []
     for name in OPTIONAL_ENV_PACKAGES:
         try:
-            module = importlib.import_module(name)
+            # Quietly: without a display, dm_control's GLFW warns that DISPLAY is missing (rendering is not used
+            # here), and gymnasium-robotics prints a notice about its Adroit tasks on every import.
+            with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
+                warnings.simplefilter("ignore")
+                module = importlib.import_module(name)
         except ImportError:
             continue
         gym.register_envs(module)

@@ -1,10 +1,29 @@
 # RL Zoo hyperparameters for AQL (sb3-stabq). The algorithm's defaults are the thesis' (see SPEC / README):
 # lr 3e-4, batch 256, buffer 1e6, learning_starts 1e4, gamma 0.99, tau 0.005, [256, 256] with GroupNorm(16) critics.
 # An entry sets the budget (thesis: 1e6 steps for MuJoCo, DMC and Box2D; 1e5 for Navigation) and what differs.
+# Every entry merges the thesis' configuration below (`<<: *thesis`, the same values as the class defaults),
+# so that a run's config.yml records what it trained with; an entry's own keys override it. GroupNorm's groups
+# follow the thesis' rule (16 for width 256; sb3_stabq.common.layers.group_count).
+thesis-defaults: &thesis
+  learning_rate: !!float 3e-4
+  buffer_size: 1000000
+  learning_starts: 10000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  exploration_noise: 0.2
+  target_policy_noise: 0.2
+  target_noise_clip: 0.3
+  actor_noise: 0.2
+  policy_kwargs: "dict(net_arch=[256, 256], n_critics=1, critic_norm='group', actor_norm=None)"
+
 # asymmetry (alpha) comes from thesis table 3.1 where it reports the task; 0.5 (the symmetric loss) elsewhere,
 # to be tuned: rl_zoo3 train --algo aql --env ENV -optimize (see README).
 # quick check: solves Pendulum within about 1e4 steps (alpha 0.6, as in tests/test_learning.py)
 Pendulum-v1:
+  <<: *thesis
   n_timesteps: !!float 2e4
   policy: 'MlpPolicy'
   learning_starts: 1000
@@ -12,67 +31,79 @@ Pendulum-v1:
 
 # table 3.1: 10300 at 0.5 (10000 at 0.6), the best column
 HalfCheetah-v4:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 HalfCheetah-v5:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # not in table 3.1: symmetric loss, tune it
 Hopper-v4:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Hopper-v5:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # not in table 3.1: symmetric loss, tune it
 Walker2d-v4:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Walker2d-v5:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # table 3.1: 1240 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy and the text says MuJoCo needs the most asymmetry: tune it
 Ant-v4:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Ant-v5:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # table 3.1: 2550 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy: tune it
 Humanoid-v4:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Humanoid-v5:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # table 3.1: 168 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy: tune it
 BipedalWalker-v3:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 340 at 0.5, the best column
 dm_control/acrobot-swingup-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -80,6 +111,7 @@ dm_control/acrobot-swingup-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 941 at 0.4, the best column
 dm_control/finger-turn_hard-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -87,6 +119,7 @@ dm_control/finger-turn_hard-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/hopper-hop-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -94,6 +127,7 @@ dm_control/hopper-hop-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/fish-swim-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -101,6 +135,7 @@ dm_control/fish-swim-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 778 at 0.5, the best column
 dm_control/cheetah-run-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -108,6 +143,7 @@ dm_control/cheetah-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/walker-run-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -115,6 +151,7 @@ dm_control/walker-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 776 at 0.6, the best column
 dm_control/quadruped-run-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -122,6 +159,7 @@ dm_control/quadruped-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/swimmer-swimmer15-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -129,6 +167,7 @@ dm_control/swimmer-swimmer15-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/humanoid-stand-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -136,6 +175,7 @@ dm_control/humanoid-stand-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 129 at 0.6, the best column
 dm_control/humanoid-run-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -143,6 +183,7 @@ dm_control/humanoid-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 197 at 0.7, the best column
 dm_control/dog-run-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -150,6 +191,7 @@ dm_control/dog-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/humanoid_CMU-run-v0:
+  <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -157,42 +199,50 @@ dm_control/humanoid_CMU-run-v0:
 
 # Navigation-ND (thesis 3.2, fig. 3.1: 1e5 steps)
 Navigation1D-v0:
+  <<: *thesis
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation2D-v0:
+  <<: *thesis
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation5D-v0:
+  <<: *thesis
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation10D-v0:
+  <<: *thesis
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation20D-v0:
+  <<: *thesis
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation50D-v0:
+  <<: *thesis
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation100D-v0:
+  <<: *thesis
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # Gymnasium-Robotics goal task with HER (needs the 'robotics' extra)
 FetchReach-v4:
+  <<: *thesis
   n_timesteps: !!float 2e4
   policy: 'MultiInputPolicy'
   learning_starts: 1000

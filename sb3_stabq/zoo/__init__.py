@@ -48,6 +48,7 @@ def register() -> None:
     hyperparams_opt.HYPERPARAMS_SAMPLER.update(SAMPLERS)
     hyperparams_opt.HYPERPARAMS_CONVERTER.update(CONVERTERS)
     _use_our_hyperparams_by_default(exp_manager.ExperimentManager)
+    _explain_missing_hyperparameters(exp_manager.ExperimentManager)
     register_navigation_envs()
     register_optional_envs()
     _registered = True
@@ -64,3 +65,33 @@ def _use_our_hyperparams_by_default(manager_class: Any) -> None:
         original_init(self, args, algo, *more, **kwargs)
 
     manager_class.__init__ = __init__
+
+
+def _explain_missing_hyperparameters(manager_class: Any) -> None:
+    """
+    The zoo says only "Hyperparameters not found" for an environment without an entry; for our algorithms,
+    say when the environment cannot work at all (a discrete action space) and otherwise how to add an entry.
+    """
+    original = manager_class.read_hyperparameters
+
+    @functools.wraps(original)
+    def read_hyperparameters(self: Any) -> Any:
+        try:
+            return original(self)
+        except ValueError as error:
+            if self.algo not in ZOO_ALGOS or "Hyperparameters not found" not in str(error):
+                raise
+            import gymnasium as gym
+
+            action_space = gym.make(self.env_name.gym_id).action_space
+            if not isinstance(action_space, gym.spaces.Box):
+                raise ValueError(
+                    f"{self.algo} needs a continuous (Box) action space, and {self.env_name.gym_id} has {action_space}: "
+                    "use an environment with continuous actions, or an algorithm for discrete ones (e.g. --algo dqn)."
+                ) from error
+            raise ValueError(
+                f"{error}: add an entry for {self.env_name.gym_id} to that file (see the thesis' entries in it), "
+                "or pass --conf-file FILE or --hyperparams KEY:VALUE ..."
+            ) from error
+
+    manager_class.read_hyperparameters = read_hyperparameters

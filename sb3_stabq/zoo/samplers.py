@@ -12,8 +12,9 @@ from typing import Any
 import optuna
 from rl_zoo3.hyperparams_opt import convert_offpolicy_params, sample_her_params
 
-# The zoo's "big" net_arch is [400, 300]: 16 GroupNorm groups do not divide 300, so it is left out.
-NET_ARCHS = ["small", "medium", "large"]
+# The zoo's names: small [64, 64], medium [256, 256], big [400, 300], large [256, 256, 256] (any width works:
+# GroupNorm picks each layer's groups, see sb3_stabq.common.layers.group_count).
+NET_ARCHS = ["small", "medium", "big", "large"]
 
 
 def _sample_common(trial: optuna.Trial) -> dict[str, Any]:

@@ -34,6 +34,9 @@ def best_params_entry(storage: str, study_name: str, algo: str, env_id: str) -> 
     """
     import optuna
 
+    from sb3_stabq.zoo import register
+
+    register()  # imports rl_zoo3 first: the samplers module imports it, and its start-up hook imports the samplers
     from sb3_stabq.zoo.samplers import CONVERTERS
 
     study = optuna.load_study(storage=open_storage(storage), study_name=study_name)
