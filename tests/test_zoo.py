@@ -47,6 +47,28 @@ def test_train_aql_on_a_dmc_task(tmp_path):
     assert (run / "dm_control-cheetah-run-v0.zip").exists()
 
 
+def test_train_td2gn_with_her_on_fetch_reach(tmp_path):
+    # In the same install as the DMC test above (requirements/ci.txt: mujoco 3.11.0, dm-control 1.0.44).
+    import mujoco
+
+    train("td2gn", "FetchReach-v4", tmp_path, 300)
+    run = tmp_path / "logs" / "td2gn" / "FetchReach-v4_1"
+    config = dict(yaml.unsafe_load((run / "FetchReach-v4" / "config.yml").read_text()))
+    assert config["replay_buffer_class"] == "HerReplayBuffer" and config["policy"] == "MultiInputPolicy"
+    import gymnasium as gym
+
+    from sb3_stabq import TD2GN
+    from sb3_stabq.envs import register_optional_envs
+
+    register_optional_envs()
+    env = gym.make("FetchReach-v4")
+    model = TD2GN.load(run / "FetchReach-v4.zip", env=env)  # HerReplayBuffer needs the env (as in SB3)
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == (4,) and abs(action).max() <= 1
+    assert tuple(int(v) for v in mujoco.__version__.split(".")[:2]) < (3, 12)
+
+
 def test_train_saclite_on_bipedal_walker(tmp_path):
     train("saclite", "BipedalWalker-v3", tmp_path, 200)
     assert (tmp_path / "logs" / "saclite" / "BipedalWalker-v3_1" / "BipedalWalker-v3.zip").exists()
