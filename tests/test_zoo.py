@@ -204,20 +204,20 @@ def test_zoo_start_up_is_quiet_and_registers_the_optional_environments():
     assert "DISPLAY" not in result.stderr and "Adroit" not in result.stderr, result.stderr
 
 
-def test_a_discrete_action_env_gets_a_message_that_says_so(tmp_path):
-    result = subprocess.run(
-        [RL_ZOO3, "train", "--algo", "td2gn", "--env", "CartPole-v1", "-n", "10", "--log-folder", "logs"],
-        cwd=tmp_path, env=QUIET, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+def failing_train(algo: str, env: str, cwd: Path) -> str:
+    """``rl_zoo3 train`` that must fail; its standard error."""
+    command = [RL_ZOO3, "train", "--algo", algo, "--env", env, "-n", "10", "--log-folder", "logs"]
+    result = subprocess.run(command, cwd=cwd, env=QUIET, capture_output=True, text=True, timeout=120)
     assert result.returncode != 0
-    assert "td2gn needs a continuous (Box) action space, and CartPole-v1 has Discrete(2)" in result.stderr
+    return result.stderr
+
+
+def test_a_discrete_action_env_gets_a_message_that_says_so(tmp_path):
+    stderr = failing_train("td2gn", "CartPole-v1", tmp_path)
+    assert "td2gn needs a continuous (Box) action space, and CartPole-v1 has Discrete(2)" in stderr
 
 
 def test_a_continuous_env_without_an_entry_says_how_to_add_one(tmp_path):
-    result = subprocess.run(
-        [RL_ZOO3, "train", "--algo", "td2gn", "--env", "MountainCarContinuous-v0", "-n", "10", "--log-folder", "logs"],
-        cwd=tmp_path, env=QUIET, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    assert result.returncode != 0
-    assert "Hyperparameters not found for td2gn-MountainCarContinuous-v0" in result.stderr
-    assert "add an entry for MountainCarContinuous-v0" in result.stderr
+    stderr = failing_train("td2gn", "MountainCarContinuous-v0", tmp_path)
+    assert "Hyperparameters not found for td2gn-MountainCarContinuous-v0" in stderr
+    assert "add an entry for MountainCarContinuous-v0" in stderr

@@ -81,8 +81,8 @@ def saved_algorithm_name(path: str | pathlib.Path | io.BufferedIOBase) -> str | 
 
 def _load_error(cls: type, path: Any, error: Exception) -> ModelLoadError:
     return ModelLoadError(
-        f"Could not load a {cls.__name__} model from {path}: the file is truncated, corrupted or not a model "
-        f"saved with {cls.__name__}.save() ({type(error).__name__}: {error}). "
+        f"Could not load a {cls.__name__} model from {path}: the file is truncated, corrupted, wasn't a zip-file, or is "
+        f"not a model saved with {cls.__name__}.save() ({type(error).__name__}: {error}). "
         "Load an intact copy, e.g. the latest checkpoint."
     )
 
