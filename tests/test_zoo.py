@@ -180,6 +180,9 @@ def test_hyperparameter_files_cover_the_thesis_environments():
 
     for algo in ("td2gn", "aql", "saclite"):
         entries = yaml.safe_load(hyperparams_file(algo).read_text())
+        thesis = entries.pop("thesis-defaults")  # the anchor every entry merges
+        assert (thesis["learning_starts"], thesis["batch_size"], thesis["tau"]) == (10000, 256, 0.005)
+        assert all(entry["learning_rate"] == 3e-4 and "policy_kwargs" in entry for entry in entries.values())
         for env in ("Pendulum-v1", "BipedalWalker-v3", "FetchReach-v4", "Navigation10D-v0", "dm_control/humanoid_CMU-run-v0"):
             assert env in entries, (algo, env)
         for name in ("HalfCheetah", "Hopper", "Walker2d", "Ant", "Humanoid"):
