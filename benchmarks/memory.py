@@ -10,14 +10,16 @@ end, the ratio to SB3 TD3's RSS at the end, the slope of RSS over the last 20k s
     python benchmarks/memory.py --jobs 2
 
 runs the committed plan (``PLAN``: every contender on walker-walk, ours and SB3's on Humanoid-v4, 50k steps,
-learning from 5k) into ``benchmarks/results/memory/`` and writes ``summary.md`` and ``memory.png`` there. A run whose
-samples file is complete is not redone, so the same command resumes an interrupted benchmark.
+learning from 5k) into ``benchmarks/results/memory/`` and writes ``summary.md`` and ``summary.png`` there. A run whose
+samples file is complete is not redone, so the same command resumes an interrupted benchmark; ``--report-only``
+rewrites the report from the samples without training anything.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import fcntl
 import json
 import os
 import subprocess
@@ -76,12 +78,24 @@ def run_path(results: Path, env_id: str, name: str) -> Path:
 
 
 def run_one(env_id: str, name: str, args: argparse.Namespace) -> str:
-    """One run in a fresh process (skipped when its samples file is complete)."""
+    """
+    One run in a fresh process: skipped when its samples file is complete, left alone while another process
+    holds its lock (a second benchmark on the same folder must not restart a run that is being trained).
+    """
     path = run_path(args.results, env_id, name)
     _, done = load_samples(path)
     if done is not None and done["steps"] == args.steps:
         return f"{env_id} {name}: done before, skipped"
     path.parent.mkdir(parents=True, exist_ok=True)
+    with path.with_suffix(".lock").open("w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return f"{env_id} {name}: being run by another process, left alone"
+        return _train(env_id, name, args, path)
+
+
+def _train(env_id: str, name: str, args: argparse.Namespace, path: Path) -> str:
     command = [
         sys.executable,
         __file__,
@@ -104,10 +118,10 @@ def run_one(env_id: str, name: str, args: argparse.Namespace) -> str:
     return f"{env_id} {name}: finished"
 
 
-def slope_per_1000(samples: list[dict[str, float]], window: int) -> float:
-    """Least-squares slope of RSS (MB per 1000 steps) over the last ``window`` steps."""
+def slope_per_1000(samples: list[dict[str, float]], window: int, key: str = "rss") -> float:
+    """Least-squares slope of ``key`` (MB per 1000 steps; RSS by default) over the last ``window`` steps."""
     last = samples[-1]["step"]
-    points = [(s["step"], s["rss"]) for s in samples if s["step"] >= last - window]
+    points = [(s["step"], s[key]) for s in samples if s["step"] >= last - window]
     mean_x = sum(x for x, _ in points) / len(points)
     mean_y = sum(y for _, y in points) / len(points)
     covariance = sum((x - mean_x) * (y - mean_y) for x, y in points)
@@ -138,7 +152,9 @@ def report(args: argparse.Namespace, plan: dict[str, list[str]]) -> str:
         f"Each run: {args.steps} steps, learning from {args.learning_starts}, replay buffer 1e6, batch 256, [256, 256],"
         " one torch thread, seed 0, a fresh process per run, run two at a time. RSS = VmRSS;"
         " heap held / in use = glibc `mallinfo2` arena / uordblks (a heap held far above its use is fragmentation);"
-        f" slope = least-squares fit of RSS over the last {args.slope_window} steps.",
+        f" slope = least-squares fit of RSS (and of the heap in use) over the last {args.slope_window} steps,"
+        " MB per 1000 steps;"
+        " steps/s is only indicative (other work shared the two cores).",
         "",
         f"Targets: RSS at the end within {TARGET_RATIO}x of SB3 TD3's, slope no larger than TD3's.",
         "",
@@ -156,16 +172,18 @@ def report(args: argparse.Namespace, plan: dict[str, list[str]]) -> str:
         td3_slope = slope_per_1000(baseline, args.slope_window) if baseline else None
         lines += [
             f"| contender | RSS at step {args.learning_starts} (MB) | RSS at end (MB) | / SB3 TD3 | slope (MB/1k steps)"
-            " | heap held / in use at end (MB) | steps/s |",
-            "|---|---|---|---|---|---|---|",
+            " | heap in use slope | heap held / in use at end (MB) | steps/s |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for name, samples in finished.items():
             end, start = samples[-1], at_step(samples, args.learning_starts)
             slope = slope_per_1000(samples, args.slope_window)
             ratio = f"{end['rss'] / td3_end:.2f}" if td3_end else "-"
             heap = f"{end['heap_held']:.0f} / {end['heap_in_use']:.0f}" if "heap_held" in end else "-"
+            heap_slope = f"{slope_per_1000(samples, args.slope_window, 'heap_in_use'):.3f}" if "heap_held" in end else "-"
             speed = (end["step"] - args.learning_starts) / (end["seconds"] - start["seconds"])
-            lines.append(f"| {name} | {start['rss']:.0f} | {end['rss']:.0f} | {ratio} | {slope:.2f} | {heap} | {speed:.1f} |")
+            rss = f"{start['rss']:.0f} | {end['rss']:.0f} | {ratio}"
+            lines.append(f"| {name} | {rss} | {slope:.2f} | {heap_slope} | {heap} | {speed:.1f} |")
             axis.plot([s["step"] for s in samples], [s["rss"] for s in samples], label=name)
         if td3_end is not None and td3_slope is not None:
             verdicts = []
@@ -198,6 +216,7 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="runs at a time")
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/memory"), help="samples folder")
     parser.add_argument("--output", type=Path, default=Path("benchmarks/results/memory/summary.md"), help="markdown report")
+    parser.add_argument("--report-only", action="store_true", help="write the report from the samples; train nothing")
     parser.add_argument("--measure", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--env", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, default=None, help=argparse.SUPPRESS)
@@ -210,7 +229,7 @@ def main() -> None:
 
     envs = args.envs or list(PLAN)
     plan = {env_id: args.contenders or PLAN.get(env_id, [*OURS, *SB3]) for env_id in envs}
-    runs = [(env_id, name) for env_id, names in plan.items() for name in names]
+    runs = [] if args.report_only else [(env_id, name) for env_id, names in plan.items() for name in names]
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(run_one, env_id, name, args) for env_id, name in runs]
         for future in concurrent.futures.as_completed(futures):
