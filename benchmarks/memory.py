@@ -192,7 +192,7 @@ def report(args: argparse.Namespace, plan: dict[str, list[str]]) -> str:
                 slope = slope_per_1000(finished[name], args.slope_window)
                 met = ratio <= TARGET_RATIO and slope <= td3_slope
                 verdicts.append(
-                    f"{name} {ratio:.2f}x, slope {slope:.2f} vs {td3_slope:.2f} ({'met' if met else '**missed**'})"
+                    f"{name} {ratio:.2f}x, slope {slope:.3f} vs {td3_slope:.3f} ({'met' if met else '**missed**'})"
                 )
             lines += ["", "Against the targets: " + "; ".join(verdicts) + "."]
         lines.append("")
