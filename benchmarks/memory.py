@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
-import fcntl
 import json
 import os
 import subprocess
@@ -30,6 +29,7 @@ from typing import Any
 
 from contenders import ONE_THREAD, OURS, SB3, machine, make_model
 
+from sb3_stabq.bench.runner import claim
 from sb3_stabq.common.memory import heap_mb, rss_mb
 
 PLAN = {
@@ -86,11 +86,8 @@ def run_one(env_id: str, name: str, args: argparse.Namespace) -> str:
     _, done = load_samples(path)
     if done is not None and done["steps"] == args.steps:
         return f"{env_id} {name}: done before, skipped"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.with_suffix(".lock").open("w") as lock:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+    with claim(path.with_suffix("")) as claimed:  # the lock file <contender>.lock beside the samples
+        if not claimed:
             return f"{env_id} {name}: being run by another process, left alone"
         return _train(env_id, name, args, path)
 
@@ -120,13 +117,12 @@ def _train(env_id: str, name: str, args: argparse.Namespace, path: Path) -> str:
 
 def slope_per_1000(samples: list[dict[str, float]], window: int, key: str = "rss") -> float:
     """Least-squares slope of ``key`` (MB per 1000 steps; RSS by default) over the last ``window`` steps."""
+    import numpy as np
+
     last = samples[-1]["step"]
     points = [(s["step"], s[key]) for s in samples if s["step"] >= last - window]
-    mean_x = sum(x for x, _ in points) / len(points)
-    mean_y = sum(y for _, y in points) / len(points)
-    covariance = sum((x - mean_x) * (y - mean_y) for x, y in points)
-    variance = sum((x - mean_x) ** 2 for x, _ in points)
-    return 1000 * covariance / variance
+    steps, values = np.array(points).T
+    return 1000 * float(np.polyfit(steps, values, 1)[0])
 
 
 def at_step(samples: list[dict[str, float]], step: int) -> dict[str, float]:
@@ -135,7 +131,7 @@ def at_step(samples: list[dict[str, float]], step: int) -> dict[str, float]:
 
 
 def report(args: argparse.Namespace, plan: dict[str, list[str]]) -> str:
-    """The markdown report and ``memory.png`` beside it, from the samples files."""
+    """The markdown report and the PNG beside it (same name), from the samples files."""
     import matplotlib
 
     matplotlib.use("Agg")

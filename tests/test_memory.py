@@ -43,7 +43,7 @@ def test_readings_are_plausible():
 
 # A fresh process: TD2GN with its defaults ([256, 256], GroupNorm(16), buffer 1e6) on walker-walk, updates
 # interleaved with environment steps. Measured at 1000 -> 3000 steps: heap in use +0.0 MB, RSS +1 MB after the
-# fix; before it, heap in use +6.4 MB (3.2 KB per update) and RSS +200 MB to +2.4 GB (run to run).
+# fix; with the fix reverted, heap in use +6.4 MB (3.2 KB per update) and RSS +2.0 GB in one run.
 _WALKER = """
 import json, torch
 torch.set_num_threads(1)

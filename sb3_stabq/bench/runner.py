@@ -137,7 +137,7 @@ def is_done(run: Run, results: str | os.PathLike) -> bool:
 
 
 @contextmanager
-def _claim(run_dir: Path) -> Iterator[bool]:
+def claim(run_dir: Path) -> Iterator[bool]:
     """An exclusive lock on ``run_dir.lock`` (released when the process dies, so a crash never blocks a rerun)."""
     run_dir.parent.mkdir(parents=True, exist_ok=True)
     with open(run_dir.with_name(run_dir.name + ".lock"), "w") as lock:
@@ -155,7 +155,7 @@ def _claim(run_dir: Path) -> Iterator[bool]:
 def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _ZooProcesses) -> dict[str, Any]:
     """Train one run unless it is finished or being trained elsewhere; an unfinished folder is started afresh."""
     run_dir = run.directory(results)
-    with _claim(run_dir) as claimed:
+    with claim(run_dir) as claimed:
         if not claimed:
             return {"status": "busy"}
         if is_done(run, results):

@@ -60,10 +60,10 @@ class FeatureGroupNorm(nn.Module):
     ``n_groups=1`` is LayerNorm.
 
     :param width: number of features
-    :param n_groups: number of groups the features are split into (see :func:`group_count`)
+    :param n_groups: number of groups the features are split into; ``None`` for the rule of :func:`group_count`
     """
 
-    def __init__(self, width: int, n_groups: int) -> None:
+    def __init__(self, width: int, n_groups: int | None) -> None:
         super().__init__()
         self.width = width
         self.n_groups = group_count(width, n_groups)
@@ -85,7 +85,7 @@ def make_norm(norm: NormType, width: int, n_groups: int | None = None) -> nn.Mod
     :param n_groups: groups for ``"group"``: ``None`` for the thesis' rule, or a number
     """
     if norm == "group":
-        return FeatureGroupNorm(width, group_count(width, n_groups))
+        return FeatureGroupNorm(width, n_groups)
     if norm == "layer":
         return FeatureGroupNorm(width, 1)
     if norm is None:

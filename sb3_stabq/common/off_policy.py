@@ -43,10 +43,12 @@ class ModelLoadError(ValueError):
     """A saved model or replay buffer could not be read (truncated, corrupted, or not a saved file)."""
 
 
-def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> None:
+def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> str | None:
     """
     Check that ``path`` is an intact SB3 model archive: a zip whose members all pass their CRC check and
     that holds the ``data`` and ``policy.pth`` entries. Raises ``zipfile.BadZipFile`` otherwise.
+
+    :return: the package algorithm that saved it (``algorithm_name``; ``None`` for files saved before it was recorded)
     """
     file = open_path(path, "r", suffix="zip")
     start = file.tell()
@@ -54,6 +56,7 @@ def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> None:
         with zipfile.ZipFile(file) as archive:
             damaged = archive.testzip()
             missing = {"data", "policy.pth"} - set(archive.namelist())
+            data = {} if damaged is not None or missing else json.loads(archive.read("data"))
     finally:
         file.seek(start)
         if not isinstance(path, io.BufferedIOBase):
@@ -62,19 +65,6 @@ def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> None:
         raise zipfile.BadZipFile(f"the archive member {damaged!r} fails its CRC check")
     if missing:
         raise zipfile.BadZipFile(f"the archive lacks {sorted(missing)}")
-
-
-def saved_algorithm_name(path: str | pathlib.Path | io.BufferedIOBase) -> str | None:
-    """The class name a model file was saved by (``None`` for files saved before it was recorded)."""
-    file = open_path(path, "r", suffix="zip")
-    start = file.tell()
-    try:
-        with zipfile.ZipFile(file) as archive:
-            data = json.loads(archive.read("data"))
-    finally:
-        file.seek(start)
-        if not isinstance(path, io.BufferedIOBase):
-            file.close()
     name = data.get("algorithm_name")
     return name if isinstance(name, str) else None
 
@@ -257,8 +247,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         ``ValueError`` naming the right class for a file saved by another algorithm (e.g. TD2GN into AQL).
         """
         try:
-            check_saved_model(path)
-            saved_by = saved_algorithm_name(path)
+            saved_by = check_saved_model(path)
         except _DAMAGED_FILE_ERRORS as error:
             raise _load_error(cls, path, error) from error
         if saved_by is not None and saved_by != cls._algorithm_family():
