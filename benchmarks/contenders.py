@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 OURS = ("td2gn", "aql", "saclite", "saclite-cnf", "saclite-vql")
+# A contender "<ours>-eager" is ours with compile_update=False (the path of short runs).
 SB3 = ("sb3-td3", "sb3-sac")
 SBX = ("sbx-td3", "sbx-sac")
 SACLITE_POLICIES = {"saclite": "MlpPolicy", "saclite-cnf": "CNFPolicy", "saclite-vql": "VQLPolicy"}
@@ -39,8 +40,21 @@ def make_env(env_id: str) -> Any:
     return env
 
 
-def make_model(name: str, env_id: str, learning_starts: int, buffer_size: int = 1_000_000, seed: int = 0) -> Any:
-    """The contender ``name`` (one of ``OURS``, ``SB3``, ``SBX``) on a fresh ``env_id``."""
+def make_model(
+    name: str,
+    env_id: str,
+    learning_starts: int,
+    buffer_size: int = 1_000_000,
+    seed: int = 0,
+    compile_update: bool | str = "auto",
+    policy_kwargs: dict[str, Any] | None = None,
+) -> Any:
+    """
+    The contender ``name`` (one of ``OURS``, ``SB3``, ``SBX``, or ``<ours>-eager``) on a fresh ``env_id``.
+
+    :param compile_update: our algorithms' ``compile_update`` (``-eager`` contenders: ``False``)
+    :param policy_kwargs: extra policy arguments of our algorithms (e.g. ``critic_arch="residual"``)
+    """
     env = make_env(env_id)
     common = {"batch_size": 256, "learning_starts": learning_starts, "buffer_size": buffer_size, "seed": seed, "verbose": 0}
     arch = {"net_arch": [256, 256]}
@@ -60,12 +74,15 @@ def make_model(name: str, env_id: str, learning_starts: int, buffer_size: int = 
         return sb3.SAC("MlpPolicy", env, policy_kwargs=arch, **common)
     import sb3_stabq
 
+    if name.endswith("-eager"):
+        name, compile_update = name.removesuffix("-eager"), False
+    ours = {**common, "compile_update": compile_update, "policy_kwargs": policy_kwargs}
     if name == "aql":
-        return sb3_stabq.AQL("MlpPolicy", env, asymmetry=0.6, **common)
+        return sb3_stabq.AQL("MlpPolicy", env, asymmetry=0.6, **ours)
     if name == "td2gn":
-        return sb3_stabq.TD2GN("MlpPolicy", env, **common)
+        return sb3_stabq.TD2GN("MlpPolicy", env, **ours)
     if name in SACLITE_POLICIES:
-        return sb3_stabq.SACLite(SACLITE_POLICIES[name], env, **common)
+        return sb3_stabq.SACLite(SACLITE_POLICIES[name], env, **ours)
     raise ValueError(f"Unknown contender {name!r}: use one of {[*OURS, *SB3, *SBX]}.")
 
 

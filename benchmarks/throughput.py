@@ -2,226 +2,308 @@
 
 Every contender trains HalfCheetah-v4 with batch 256, [256, 256] networks and one torch thread (one JAX
 thread for SBX) in a fresh subprocess; the rounds interleave the contenders (A B C ... A B C ...) so that
-a slow phase of the machine hits all of them. Reported: env-steps/s after ``learning_starts`` (median over
-rounds) and ratios; the fp32 FLOP count of one TD2GN update against a matmul rate measured on this machine;
-and a profile of where a TD2GN update spends its time.
+a slow phase of the machine hits all of them. Our algorithms run the compiled update (``compile_update=True``,
+what ``"auto"`` picks for a run of 100k steps or more); ``td2gn-eager`` is TD2GN's eager update, what short runs
+use. Reported:
 
-    python benchmarks/throughput.py --rounds 3 --steps 3000 --output benchmarks/results/throughput.md
+- env-steps/s after ``learning_starts`` (median over rounds) and the ratios against the targets;
+- compile time of the first process (empty Inductor cache) and of a second one (cached);
+- one update (``train`` without the environment) eager, compiled and compiled under bf16 autocast, against
+  the fp32 matmul FLOP bound, for HalfCheetah-v4, Humanoid-v4 (376-D observations) and the residual critic
+  (``critic_arch="residual"``, 2 blocks of 2048/1024);
+- a profile of the compiled TD2GN update, kernel by kernel.
+
+    python benchmarks/throughput.py --rounds 3 --steps 2000 --output benchmarks/results/throughput.md
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from contenders import ONE_THREAD, SB3, SBX, machine, make_model
 
 ENV_ID = "HalfCheetah-v4"
-OURS = ("td2gn", "aql", "saclite")
+OURS = ("td2gn", "td2gn-eager", "aql", "saclite")
+# (ours, theirs, target ratio or None)
+TARGETS = [
+    ("td2gn", "sb3-td3", 1.0),
+    ("aql", "sb3-td3", 1.3),
+    ("saclite", "sb3-sac", 1.0),
+    ("td2gn", "sbx-td3", None),
+    ("td2gn-eager", "sb3-td3", None),
+]
+# Update-only configurations: name -> (env id, policy kwargs)
+UPDATE_CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
+    "HalfCheetah-v4, [256, 256]": ("HalfCheetah-v4", {}),
+    "Humanoid-v4, [256, 256]": ("Humanoid-v4", {}),
+    "HalfCheetah-v4, residual critic (2 blocks 2048/1024)": ("HalfCheetah-v4", {"critic_arch": "residual", "n_blocks": 2}),
+}
+UPDATE_MODES = ("eager", "compiled", "compiled-bf16")
 
 
-def measure(name: str, learning_starts: int, steps: int) -> float:
-    """Env-steps/s of ``steps`` training steps after ``learning_starts`` random steps (run in a subprocess)."""
+def _subprocess(*arguments: str, extra_env: dict[str, str] | None = None) -> dict[str, Any]:
+    """Run this script with ``arguments`` in a fresh one-thread process; its last stdout line is JSON."""
+    env = {**os.environ, **ONE_THREAD, **(extra_env or {})}
+    result = subprocess.run([sys.executable, __file__, *arguments], env=env, capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        raise RuntimeError(f"{' '.join(arguments)} failed:\n{result.stderr[-3000:]}")
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+# ---------------------------------------------------------------------------------------------------- in a subprocess
+def measure_steps(name: str, learning_starts: int, steps: int) -> dict[str, float]:
+    """Env-steps/s of ``steps`` training steps after ``learning_starts`` random steps and a warm-up."""
     import torch
 
     torch.set_num_threads(1)
-    model = make_model(name, ENV_ID, learning_starts)
-    model.learn(learning_starts + 50)  # warm-up: fill the buffer, first updates (and JIT compilation for SBX)
+    model = make_model(name, ENV_ID, learning_starts, compile_update=True)
+    start = time.perf_counter()
+    model.learn(learning_starts + 50)  # fill the buffer, first updates (compilation, SBX's JIT)
+    warm_up = time.perf_counter() - start
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
-    return steps / (time.perf_counter() - start)
+    return {"steps_per_second": steps / (time.perf_counter() - start), "warm_up_seconds": warm_up}
 
 
-def run_contender(name: str, learning_starts: int, steps: int) -> float:
-    command = [sys.executable, __file__, "--measure", name, "--learning-starts", str(learning_starts), "--steps", str(steps)]
-    result = subprocess.run(command, env={**os.environ, **ONE_THREAD}, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        raise RuntimeError(f"{name} failed:\n{result.stderr[-2000:]}")
-    return float(json.loads(result.stdout.strip().splitlines()[-1])["steps_per_second"])
-
-
-def td2gn_update_flops(obs_dim: int = 17, action_dim: int = 6, batch: int = 256, width: int = 256, n_critics: int = 2) -> dict:
-    """
-    fp32 FLOPs of the matmuls of one TD2GN gradient step (2 per multiply-add; a backward pass costs twice its
-    forward for weights and inputs, once where only one of the two gradients is needed).
-    """
-
-    def mlp(dims: list[int]) -> int:  # forward FLOPs of one network
-        return sum(2 * batch * a * b for a, b in itertools.pairwise(dims))
-
-    critic = n_critics * mlp([obs_dim + action_dim, width, width, 1])
-    actor = mlp([obs_dim, width, width, action_dim])
-    parts = {
-        "target: actor(s') forward": actor,
-        "target: critic_target(s', a') forward": critic,
-        "critic: forward + backward (weights and inputs)": critic * 3,
-        "actor: actor(s) forward + backward": actor * 3,
-        "actor: critic(s, a) forward + backward (inputs only)": critic * 2,
-    }
-    parts["total"] = sum(parts.values())
-    return parts
-
-
-def matmul_rate(seconds: float = 2.0) -> float:
-    """Sustained fp32 FLOP/s of one thread on the update's main shape, a (2, 256, 256) x (2, 256, 256) bmm."""
+def _warm_model(name: str, env_id: str, policy_kwargs: dict[str, Any], compile_update: bool) -> Any:
     import torch
 
     torch.set_num_threads(1)
-    a, b = torch.randn(2, 256, 256), torch.randn(2, 256, 256)
-    for _ in range(20):
+    model = make_model(name, env_id, 300, compile_update=compile_update, policy_kwargs=policy_kwargs)
+    model.learn(300)  # collection only
+    return model
+
+
+def measure_compile(name: str) -> dict[str, float]:
+    """Seconds of the first gradient step (the compilation) and of a later one, in this process."""
+    model = _warm_model(name, ENV_ID, {}, compile_update=True)
+    start = time.perf_counter()
+    model.train(gradient_steps=1, batch_size=256)
+    first = time.perf_counter() - start
+    start = time.perf_counter()
+    model.train(gradient_steps=1, batch_size=256)
+    return {"first_step_seconds": first, "later_step_seconds": time.perf_counter() - start}
+
+
+def _bf16(step: Any) -> Any:
+    import torch
+
+    def step_under_autocast(*args: Any) -> Any:
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            return step(*args)
+
+    return step_under_autocast
+
+
+def measure_update(config: str, mode: str, updates: int) -> dict[str, float]:
+    """Milliseconds of one TD2GN gradient step (``train`` without the environment) and its fp32 FLOP bound."""
+    from sb3_stabq.common.compile import compile_gradient_step
+
+    env_id, policy_kwargs = UPDATE_CONFIGS[config]
+    model = _warm_model("td2gn", env_id, policy_kwargs, compile_update=mode != "eager")
+    if mode == "compiled-bf16":
+        model._compiled_step = compile_gradient_step(_bf16(model._gradient_step), cuda_graphs=False)
+    model.train(gradient_steps=3, batch_size=256)  # compile / warm up
+    start = time.perf_counter()
+    model.train(gradient_steps=updates, batch_size=256)
+    milliseconds = 1e3 * (time.perf_counter() - start) / updates
+    flops, shape = update_flops(model)
+    return {"ms": milliseconds, "flops": flops, "rate": matmul_rate(*shape)}
+
+
+def profile_compiled_update(updates: int) -> str:
+    """Top operators and Inductor kernels by self CPU time over ``updates`` compiled TD2GN gradient steps."""
+    import torch._inductor.config
+    from torch.profiler import ProfilerActivity, profile
+
+    torch._inductor.config.cpp.enable_kernel_profile = True  # each generated kernel shows in the profile
+    model = _warm_model("td2gn", ENV_ID, {}, compile_update=True)
+    model.train(gradient_steps=3, batch_size=256)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        model.train(gradient_steps=updates, batch_size=256)
+    return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=30, max_name_column_width=60)
+
+
+# ------------------------------------------------------------------------------------------------------ FLOP bound
+def update_flops(model: Any, batch: int = 256) -> tuple[int, tuple[int, int, int, int]]:
+    """
+    fp32 FLOPs of the matmuls of one TD2GN gradient step, counted from the model's layers (2 per multiply-add;
+    a backward pass costs twice its forward where weights and inputs need gradients, once where only the
+    inputs do), and the (members, batch, in, out) shape of the critic's largest layer.
+
+    Per step: actor(s') and critic_target(s', a') forward; the critic forward and backward; actor(s) forward and
+    backward; critic(s, a) forward and backward to the actions only: 4 actor + 6 critic forwards.
+    """
+    from torch import nn
+
+    from sb3_stabq.common.ensemble import EnsembleLinear
+
+    critic_layers = [m for m in model.critic.modules() if isinstance(m, EnsembleLinear)]
+    critic = sum(2 * batch * m.n_members * m.in_features * m.out_features for m in critic_layers)
+    actor = sum(2 * batch * m.in_features * m.out_features for m in model.actor.modules() if isinstance(m, nn.Linear))
+    largest = max(critic_layers, key=lambda m: m.in_features * m.out_features)
+    return 4 * actor + 6 * critic, (largest.n_members, batch, largest.in_features, largest.out_features)
+
+
+def matmul_rate(members: int, batch: int, inputs: int, outputs: int, seconds: float = 1.0) -> float:
+    """Sustained fp32 FLOP/s of one thread on a (members, batch, in) x (members, in, out) bmm."""
+    import torch
+
+    torch.set_num_threads(1)
+    a, b = torch.randn(members, batch, inputs), torch.randn(members, inputs, outputs)
+    for _ in range(5):
         torch.bmm(a, b)
     count, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         torch.bmm(a, b)
         count += 1
-    return count * 2 * 2 * 256**3 / (time.perf_counter() - start)
+    return count * 2 * members * batch * inputs * outputs / (time.perf_counter() - start)
 
 
-def warm_td2gn():
-    """A TD2GN model on HalfCheetah with a filled buffer and its first updates done (one torch thread)."""
-    import torch
+# --------------------------------------------------------------------------------------------------------- report
+def steps_section(args: argparse.Namespace) -> list[str]:
+    contenders = list(args.contenders or [*OURS, *SB3, *SBX])
+    try:
+        import sbx  # noqa: F401
+    except ImportError:
+        contenders = [name for name in contenders if name not in SBX]
+        print("sbx-rl is not installed (pip install -e '.[bench]'): SBX is left out", file=sys.stderr)
+    results: dict[str, list[float]] = {name: [] for name in contenders}
+    warm_up: dict[str, list[float]] = {name: [] for name in contenders}
+    for round_index in range(args.rounds):
+        for name in contenders:
+            timing = ["--learning-starts", str(args.learning_starts), "--steps", str(args.steps)]
+            out = _subprocess("--measure-steps", name, *timing)
+            results[name].append(out["steps_per_second"])
+            warm_up[name].append(out["warm_up_seconds"])
+            print(f"round {round_index + 1}/{args.rounds} {name}: {out['steps_per_second']:.1f} steps/s", file=sys.stderr)
+    median = {name: statistics.median(values) for name, values in results.items()}
+    lines = [
+        f"Batch 256, [256, 256] networks, one thread; {args.steps} timed env-steps after {args.learning_starts} random"
+        f" ones and 50 warm-up steps (which include the compilation), {args.rounds} interleaved rounds, each contender"
+        " in a fresh process. SB3 TD3 with Gaussian exploration noise 0.1, its defaults otherwise (policy_delay 2);"
+        " TD2GN/AQL/SACLite with their defaults and `compile_update=True`; `td2gn-eager` with `compile_update=False`.",
+        "",
+        "| contender | steps/s (median) | rounds | warm-up s (first round, later rounds) |",
+        "|---|---|---|---|",
+    ]
+    for name in contenders:
+        rounds = ", ".join(f"{v:.1f}" for v in results[name])
+        warm = ", ".join(f"{v:.1f}" for v in warm_up[name])
+        lines.append(f"| {name} | {median[name]:.1f} | {rounds} | {warm} |")
+    lines += ["", "| ratio | measured (median of rounds) | target |", "|---|---|---|"]
+    for ours, theirs, target in TARGETS:
+        if ours in median and theirs in median:
+            ratio = median[ours] / median[theirs]
+            verdict = "" if target is None else f">= {target} " + ("(met)" if ratio >= target else "(**missed**)")
+            lines.append(f"| {ours} / {theirs} | {ratio:.2f} | {verdict} |")
+    return lines
 
-    torch.set_num_threads(1)
-    model = make_model("td2gn", ENV_ID, 1000)
-    model.learn(1100)
-    model.train(gradient_steps=20, batch_size=256)
-    return model
+
+def compile_section() -> list[str]:
+    lines = [
+        "Seconds of the first gradient step (Dynamo tracing and Inductor compilation) in a process with an empty"
+        " Inductor cache, then in a second process with the cache the first one wrote, and of a later step.",
+        "",
+        "| algorithm | first process | second process (cached) | a later step |",
+        "|---|---|---|---|",
+    ]
+    with tempfile.TemporaryDirectory() as cache:
+        for name in ("td2gn", "aql", "saclite"):
+            first, second = (
+                _subprocess("--measure-compile", name, extra_env={"TORCHINDUCTOR_CACHE_DIR": cache}) for _ in range(2)
+            )
+            lines.append(
+                f"| {name} | {first['first_step_seconds']:.1f} | {second['first_step_seconds']:.1f} |"
+                f" {1e3 * second['later_step_seconds']:.1f} ms |"
+            )
+    return lines
 
 
-def timed_updates(model, updates: int) -> float:
-    """Gradient steps per second of ``model.train`` (no environment)."""
-    start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=256)
-    return updates / (time.perf_counter() - start)
-
-
-def profile_update(updates: int = 200) -> str:
-    """Top operators by self CPU time over ``updates`` TD2GN gradient steps (torch.profiler)."""
-    from torch.profiler import ProfilerActivity, profile
-
-    model = warm_td2gn()
-    with profile(activities=[ProfilerActivity.CPU]) as prof:
-        model.train(gradient_steps=updates, batch_size=256)
-    return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=18, max_name_column_width=40)
-
-
-def update_rate(updates: int = 300) -> float:
-    """TD2GN gradient steps per second (train() alone, no environment)."""
-
-    return timed_updates(warm_td2gn(), updates)
-
-
-def compile_comparison(updates: int = 300) -> tuple[float, float, float]:
-    """
-    TD2GN updates/s eager and with ``torch.compile`` on the critic, target critic and actor networks (the
-    update's tensor work), and the seconds the first compiled updates took. Decides whether compile pays.
-    """
-    import torch
-
-    model = warm_td2gn()
-    eager = timed_updates(model, updates)
-    networks = [model.critic.q_net, model.actor.latent, *([model.critic_target.q_net] if model.critic_target else [])]
-    for network in networks:
-        network.forward = torch.compile(network.forward, dynamic=False)
-    start = time.perf_counter()
-    model.train(gradient_steps=5, batch_size=256)
-    compile_seconds = time.perf_counter() - start
-    return eager, timed_updates(model, updates), compile_seconds
+def update_section(updates: int) -> list[str]:
+    lines = [
+        "One TD2GN gradient step (`model.train(gradient_steps=N)`, replay sampling included, no environment), one"
+        " thread. Bound: the fp32 matmul FLOPs of the step (counted from the model's layers, see `update_flops`) at"
+        " the bmm rate measured on the critic's largest layer shape. bf16: the compiled step under"
+        " `torch.autocast('cpu', dtype=torch.bfloat16)` (a measurement only, not offered, see below).",
+        "",
+        "| configuration | GFLOP / step | bmm rate GFLOP/s | bound ms | eager ms | compiled ms | compiled bf16 ms |"
+        " achieved / bound (compiled fp32) | compiled speed-up |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for config, (_, policy_kwargs) in UPDATE_CONFIGS.items():
+        n = max(3, updates // 20) if policy_kwargs else updates
+        out = {mode: _subprocess("--measure-update", config, mode, "--updates", str(n)) for mode in UPDATE_MODES}
+        flops, rate = out["eager"]["flops"], out["eager"]["rate"]
+        bound = 1e3 * flops / rate
+        eager, compiled, bf16 = (out[mode]["ms"] for mode in UPDATE_MODES)
+        lines.append(
+            f"| {config} | {flops / 1e9:.2f} | {rate / 1e9:.0f} | {bound:.2f} | {eager:.2f} | {compiled:.2f} | {bf16:.2f} |"
+            f" {bound / compiled:.2f} | {eager / compiled:.2f}x |"
+        )
+        print(f"update {config}: {lines[-1]}", file=sys.stderr)
+    return lines
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--steps", type=int, default=3000, help="timed env-steps per contender and round")
+    parser.add_argument("--steps", type=int, default=2000, help="timed env-steps per contender and round")
     parser.add_argument("--learning-starts", type=int, default=1000)
+    parser.add_argument("--updates", type=int, default=200, help="timed gradient steps of the update-only table")
     parser.add_argument("--contenders", nargs="*", default=None)
     parser.add_argument("--output", type=Path, default=None, help="write the markdown report here")
-    parser.add_argument("--measure", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--measure-steps", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--measure-compile", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--measure-update", nargs=2, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--profile", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.measure:
-        print(json.dumps({"steps_per_second": measure(args.measure, args.learning_starts, args.steps)}))
+    if args.measure_steps:
+        print(json.dumps(measure_steps(args.measure_steps, args.learning_starts, args.steps)))
         return
-
-    try:
-        import sbx  # noqa: F401
-
-        contenders = [*OURS, *SB3, *SBX]
-    except ImportError:
-        contenders = [*OURS, *SB3]
-        print("sbx-rl is not installed (pip install -e '.[bench]'): SBX is left out", file=sys.stderr)
-    contenders = args.contenders or contenders
-    results: dict[str, list[float]] = {name: [] for name in contenders}
-    for round_index in range(args.rounds):
-        for name in contenders:
-            results[name].append(run_contender(name, args.learning_starts, args.steps))
-            print(
-                f"round {round_index + 1}/{args.rounds} {name}: {results[name][-1]:.1f} steps/s", file=sys.stderr, flush=True
-            )
-    median = {name: statistics.median(values) for name, values in results.items()}
+    if args.measure_compile:
+        print(json.dumps(measure_compile(args.measure_compile)))
+        return
+    if args.measure_update:
+        print(json.dumps(measure_update(*args.measure_update, updates=args.updates)))
+        return
+    if args.profile:
+        print(json.dumps({"table": profile_compiled_update(100)}))
+        return
 
     command = "python " + " ".join(["benchmarks/throughput.py", *sys.argv[1:]])
     lines = [
-        "# Training throughput, HalfCheetah-v4",
+        f"# Training throughput, {ENV_ID}",
         "",
         f"Command: `{command}`",
         "",
         f"Machine: {machine()}",
         "",
-        f"Batch 256, [256, 256] networks, one thread; {args.steps} timed env-steps after {args.learning_starts} random ones"
-        f" (+50 warm-up), {args.rounds} interleaved rounds, each contender in a fresh process. SB3 TD3 with"
-        " Gaussian exploration noise 0.1, its defaults otherwise (policy_delay 2); TD2GN/AQL/SACLite with their defaults.",
+        "## Steps per second",
         "",
-        "| contender | steps/s (median) | rounds |",
-        "|---|---|---|",
-    ]
-    lines += [f"| {name} | {median[name]:.1f} | {', '.join(f'{v:.1f}' for v in results[name])} |" for name in contenders]
-    lines += ["", "| ratio | measured | target |", "|---|---|---|"]
-    targets = [("td2gn", "sb3-td3", 1.3), ("td2gn", "sbx-td3", 1.0), ("saclite", "sb3-sac", 1.3), ("aql", "sb3-td3", None)]
-    for ours, theirs, target in targets:
-        if ours in median and theirs in median:
-            ratio = median[ours] / median[theirs]
-            verdict = "" if target is None else (" (met)" if ratio >= target else " (**missed**)")
-            lines.append(f"| {ours} / {theirs} | {ratio:.2f} | {'' if target is None else f'>= {target}'}{verdict} |")
-
-    flops = td2gn_update_flops()
-    rate = matmul_rate()
-    updates_per_second = update_rate()
-    bound_ms = 1e3 * flops["total"] / rate
-    eager, compiled, compile_seconds = compile_comparison()
-    lines += [
+        *steps_section(args),
         "",
-        "## One TD2GN update against the matmul bound",
+        "## Compilation time",
         "",
-        "| part | fp32 MFLOP |",
-        "|---|---|",
-        *[f"| {part} | {value / 1e6:.1f} |" for part, value in flops.items()],
+        *compile_section(),
         "",
-        f"Measured matmul rate (one thread, (2,256,256) bmm): {rate / 1e9:.1f} GFLOP/s, so the bound is {bound_ms:.2f} ms"
-        f" per update ({1e3 / bound_ms:.0f} updates/s).",
-        f"Measured: {updates_per_second:.0f} TD2GN updates/s without the environment ({1e3 / updates_per_second:.2f} ms),"
-        f" achieved / bound = {updates_per_second / (1e3 / bound_ms):.2f}.",
+        "## One update against the FLOP bound",
         "",
-        "## torch.compile",
+        *update_section(args.updates),
         "",
-        f"TD2GN updates/s without the environment: eager {eager:.0f}, with `torch.compile` on the critic, target critic"
-        f" and actor networks {compiled:.0f} (after {compile_seconds:.0f} s of compilation)."
-        + (
-            " More than 10% faster: worth an opt-in."
-            if compiled > 1.1 * eager
-            else " Not 10% faster, within the run-to-run spread of the rounds above: not offered as an option."
-        ),
-        "",
-        "## Where a TD2GN update spends its time (torch.profiler, 200 updates)",
+        "## Where a compiled TD2GN update spends its time (torch.profiler, 100 updates, Inductor kernels by name)",
         "",
         "```",
-        profile_update(),
+        _subprocess("--profile")["table"],
         "```",
     ]
     report = "\n".join(lines) + "\n"

@@ -1,5 +1,6 @@
-"""The optimized TD2GN update (batched critic ensemble, fused target update, frozen critic in the actor loss,
-foreach Adam) computes what a plain implementation of the same formulas computes, on fixed data."""
+"""The optimized TD2GN/AQL update (batched critic ensemble, fused target update, no critic weight gradients in the
+actor loss, Adam on tensors), eager and compiled (``compile_update=True``), computes what a plain implementation of
+the same formulas with ``torch.optim.Adam`` computes, on fixed data."""
 
 import copy
 
@@ -10,13 +11,13 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
 from torch import nn
 
-from sb3_stabq import TD2GN
+from sb3_stabq import AQL, TD2GN
 from sb3_stabq.common.ensemble import EnsembleLinear
 
 OBS, ACT, BATCH = 5, 3, 64
 
 
-def _model(asymmetry: float) -> TD2GN:
+def _model(algo: str, asymmetry: float, compile_update: bool) -> TD2GN:
     import gymnasium as gym
     from stable_baselines3.common.env_util import make_vec_env
 
@@ -30,11 +31,12 @@ def _model(asymmetry: float) -> TD2GN:
         def step(self, action):
             return self.observation_space.sample(), 0.0, False, False, {}
 
-    return TD2GN(
+    return (AQL if algo == "aql" else TD2GN)(
         "MlpPolicy",
         make_vec_env(Box5),
         tau=0.1,
         asymmetry=asymmetry,
+        compile_update=compile_update,
         learning_rate=1e-3,
         policy_kwargs={"net_arch": [32, 32], "norm_groups": 4},
         seed=0,
@@ -73,9 +75,10 @@ def _noisy(mu: th.Tensor, std: float, clip: float) -> th.Tensor:
     return (mu + (th.randn_like(mu) * std).clamp(-clip, clip)).clamp(-1, 1)
 
 
-@pytest.mark.parametrize("asymmetry", [0.5, 0.7])
-def test_optimized_update_equals_plain_reference(asymmetry):
-    model = _model(asymmetry)
+@pytest.mark.parametrize("compile_update", [False, True], ids=["eager", "compiled"])
+@pytest.mark.parametrize(("algo", "asymmetry"), [("td2gn", 0.5), ("td2gn", 0.7), ("aql", 0.7)])
+def test_optimized_update_equals_plain_reference(algo, asymmetry, compile_update):
+    model = _model(algo, asymmetry, compile_update)
     gen = th.Generator().manual_seed(1)
     batch = ReplayBufferSamples(
         observations=th.randn(BATCH, OBS, generator=gen),

@@ -177,7 +177,7 @@ def test_no_entropy_term_in_the_td_target(monkeypatch):
 
     spy.__wrapped__ = off_policy.twin_min_td_target  # type: ignore[attr-defined]
     monkeypatch.setattr(off_policy, "twin_min_td_target", spy)
-    model._critic_step(data, next_actions)
+    model._critic_step(data, next_actions, th.tensor(model.lr_schedule(1)))
     assert len(targets) == 1 and th.allclose(targets[0], expected, atol=1e-5)
 
 

@@ -1,6 +1,9 @@
 """The training pieces every algorithm of the package shares, on top of SB3's ``OffPolicyAlgorithm``.
 
+- the training loop: ``train`` samples the buffer and runs the subclass's ``_gradient_step`` (all the update's
+  tensor work, one function), eager or compiled (``compile_update``, see ``sb3_stabq.common.compile``);
 - the critic update: TD target from the (target) critic ensemble's minimum, the asymmetric TD loss;
+- the optimizer steps: Adam's formula on the optimizers' own state (``sb3_stabq.common.optim``);
 - the target critic: an EMA with rate ``tau``, or none at all when ``tau == 1`` (the online critic under
   ``no_grad`` gives the target);
 - the guard against non-finite losses (SPEC 8);
@@ -11,10 +14,13 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import pathlib
 import pickle
 import zipfile
 import zlib
+from collections import defaultdict
+from collections.abc import Callable
 from typing import Any, ClassVar, Literal, TypeVar
 
 import torch as th
@@ -25,12 +31,21 @@ from stable_baselines3.common.save_util import open_path
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples
 from stable_baselines3.common.utils import get_parameters_by_name
 
+from sb3_stabq.common.compile import (
+    AUTO_COMPILE_MIN_STEPS,
+    CompileUpdate,
+    check_compile_update,
+    check_cuda_device,
+    compile_gradient_step,
+)
 from sb3_stabq.common.critics import EnsembleCritic
 from sb3_stabq.common.losses import check_asymmetry, ensemble_critic_loss, twin_min_td_target
+from sb3_stabq.common.optim import TensorState, adam_state, adam_step, hyperparameters, supports_tensor_step
 from sb3_stabq.common.policies import EnsembleCriticPolicy
 
 SelfEnsembleCriticAlgorithm = TypeVar("SelfEnsembleCriticAlgorithm", bound="EnsembleCriticAlgorithm")
 NonFinitePolicy = Literal["raise", "skip"]
+GradientStep = Callable[[ReplayBufferSamples | DictReplayBufferSamples, th.Tensor], dict[str, th.Tensor]]
 # What reading a damaged zip / pickle / torch file raises, deep inside zipfile, pickle or torch.
 _DAMAGED_FILE_ERRORS = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, RuntimeError, zlib.error, json.JSONDecodeError)
 
@@ -81,12 +96,18 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     """
     Base of TD2GN, AQL and SACLite: an actor trained against a normalized critic ensemble.
 
-    The subclass's ``train`` samples the replay buffer, computes the next actions and calls
-    :meth:`_critic_step`, then updates its actor with :meth:`_optimizer_step` and calls :meth:`_update_target`.
+    ``train`` samples the replay buffer and calls the subclass's :meth:`_gradient_step`, which computes the next
+    actions, calls :meth:`_critic_step`, updates its actor with :meth:`_optimizer_step` and calls
+    :meth:`_update_target`, and returns its statistics. With ``compile_update`` that one function is compiled.
 
     :param asymmetry: alpha of the asymmetric critic loss (SPEC 3.2), in (0, 1); 0.5 is the squared error
     :param on_non_finite: ``"raise"`` stops training with :class:`NonFiniteLossError` naming the timestep;
-        ``"skip"`` skips that update and counts it in ``train/skipped_updates``
+        ``"skip"`` skips that update and counts it in ``train/skipped_updates``. Either way no parameter is
+        updated with a non-finite loss.
+    :param compile_update: ``"auto"`` (default) compiles the gradient step with ``torch.compile`` for a
+        ``learn()`` call of at least 100k training steps (a CUDA model is also captured in a CUDA graph) and runs
+        it eagerly otherwise; ``True`` always compiles, ``False`` never, ``"cuda-graphs"`` compiles and captures
+        (CUDA only). Both paths compute the same update.
     :param kwargs: the arguments of SB3's ``OffPolicyAlgorithm``
     """
 
@@ -96,11 +117,23 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     critic_target: EnsembleCritic | None
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]]
 
-    def __init__(self, *args: Any, asymmetry: float = 0.5, on_non_finite: NonFinitePolicy = "raise", **kwargs: Any) -> None:
+    # Statistics of _gradient_step that are losses: an optimizer step skips itself where they are not finite.
+    _guarded_losses: ClassVar[dict[str, str]] = {"critic_loss": "critic loss", "actor_loss": "actor loss"}
+
+    def __init__(
+        self,
+        *args: Any,
+        asymmetry: float = 0.5,
+        on_non_finite: NonFinitePolicy = "raise",
+        compile_update: CompileUpdate = "auto",
+        **kwargs: Any,
+    ) -> None:
+        check_cuda_device(kwargs.get("device", "auto"))
         kwargs.update(sde_support=False, supported_action_spaces=(spaces.Box,), support_multi_env=True)
         super().__init__(*args, **kwargs)
         self.asymmetry = asymmetry
         self.on_non_finite = on_non_finite
+        self.compile_update = compile_update
         self.skipped_updates = 0
 
     def _setup_model(self) -> None:
@@ -112,6 +145,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             )
         if self.on_non_finite not in ("raise", "skip"):
             raise ValueError(f"on_non_finite={self.on_non_finite!r}: use 'raise' (stop training) or 'skip' (skip the update).")
+        check_compile_update(self.compile_update, self.device)
         self.algorithm_name = self._algorithm_family()  # saved, so that load() can name the class a file needs
         # The policy gets the algorithm's own settings on top of the user's policy_kwargs, which stay as given
         # (SB3's load(path, policy_kwargs=...) compares them with the saved ones).
@@ -133,6 +167,78 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         self._critic_target_stats = (
             [] if self.critic_target is None else get_parameters_by_name(self.critic_target, ["running_"])
         )
+        self._reset_update_state()
+        self._use_compiled = self.compile_update in (True, "cuda-graphs")
+
+    def _reset_update_state(self) -> None:
+        """Forget the optimizer-state views and the compiled step (after loading, which replaces the state)."""
+        self._adam: dict[int, tuple[TensorState, dict[str, Any]]] = {}
+        self._compiled_step: GradientStep | None = None
+        self._lr_tensor = th.zeros((), device=self.device)
+
+    def _optimizers(self) -> list[th.optim.Optimizer]:
+        """The optimizers ``train`` steps (their learning rates follow ``lr_schedule``)."""
+        return [self.actor.optimizer, self.critic.optimizer]
+
+    def _gradient_step(self, data: ReplayBufferSamples | DictReplayBufferSamples, lr: th.Tensor) -> dict[str, th.Tensor]:
+        """
+        One gradient step of every network on ``data`` with learning rate ``lr`` (a 0-d tensor): all the tensor
+        work of an update, and nothing else, so that it can be compiled as one graph.
+
+        :return: detached statistics to log, among them the losses named in ``_guarded_losses``
+        """
+        raise NotImplementedError
+
+    def _gradient_step_function(self) -> GradientStep:
+        """``_gradient_step`` itself, or its compiled version (built once, see ``compile_update``)."""
+        if not self._use_compiled:
+            return self._gradient_step
+        if self._compiled_step is None:
+            cuda_graphs = self.device.type == "cuda" and self.compile_update in ("auto", "cuda-graphs")
+            self._compiled_step = compile_gradient_step(self._gradient_step, cuda_graphs)
+            if cuda_graphs:
+                self._mark_static_optimizer_state()
+        return self._compiled_step
+
+    def _mark_static_optimizer_state(self) -> None:
+        """Tell the CUDA-graph capture that the optimizer state stays at its address (no copy per replay)."""
+        for optimizer in self._optimizers_with_state():
+            for tensors in self._adam_of(optimizer)[0]:
+                for tensor in tensors:
+                    th._dynamo.mark_static_address(tensor)
+
+    def _optimizers_with_state(self) -> list[th.optim.Optimizer]:
+        return [opt for opt in self._optimizers() if supports_tensor_step(opt)]
+
+    def _adam_of(self, optimizer: th.optim.Optimizer) -> tuple[TensorState, dict[str, Any]]:
+        key = id(optimizer)
+        if key not in self._adam:
+            self._adam[key] = (adam_state(optimizer), hyperparameters(optimizer))
+        return self._adam[key]
+
+    def _resolve_compile_update(self, total_timesteps: int) -> None:
+        """Decide for this ``learn()`` call whether ``train`` runs the compiled step (``"auto"``: long runs only)."""
+        if self.compile_update == "auto":
+            training_steps = total_timesteps - max(0, self.learning_starts - self.num_timesteps)
+            self._use_compiled = training_steps >= AUTO_COMPILE_MIN_STEPS
+        else:
+            self._use_compiled = self.compile_update in (True, "cuda-graphs")
+
+    def train(self, gradient_steps: int, batch_size: int = 256) -> None:
+        self.policy.set_training_mode(True)
+        optimizers = self._optimizers()
+        self._update_learning_rate(optimizers)
+        self._lr_tensor.fill_(optimizers[0].param_groups[0]["lr"])
+        for optimizer in self._optimizers_with_state():
+            self._adam_of(optimizer)  # the state exists before the step is traced
+        step = self._gradient_step_function()
+        stats: dict[str, list[th.Tensor]] = defaultdict(list)
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            for key, value in step(data, self._lr_tensor).items():
+                stats[key].append(value)
+        self._record_train_stats(stats, gradient_steps)
 
     @classmethod
     def _algorithm_family(cls) -> str:
@@ -144,7 +250,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         return {"use_target_critic": self.tau < 1.0}
 
     def _critic_step(
-        self, data: ReplayBufferSamples | DictReplayBufferSamples, next_actions: th.Tensor
+        self, data: ReplayBufferSamples | DictReplayBufferSamples, next_actions: th.Tensor, lr: th.Tensor
     ) -> tuple[th.Tensor, th.Tensor]:
         """
         One gradient step of the critic ensemble on ``data`` with next actions ``a'``.
@@ -159,40 +265,49 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             )
         current_q = self.critic(data.observations, data.actions)
         loss = ensemble_critic_loss(current_q, target_q, self.asymmetry)
-        self._optimizer_step(self.critic.optimizer, loss, "critic loss")
-        return loss.detach(), current_q.detach().mean()
+        return self._optimizer_step(self.critic.optimizer, loss, lr), current_q.detach().mean()
 
-    def _actor_q(self, obs: Any, actions: th.Tensor) -> th.Tensor:
+    def _optimizer_step(self, optimizer: th.optim.Optimizer, loss: th.Tensor, lr: th.Tensor) -> th.Tensor:
         """
-        ``Q_i(s, a)`` for the actor loss: ``(n_critics, batch, 1)``, differentiable in ``actions`` only. The
-        critic's parameters take no gradient here (the actor's optimizer would ignore it), which saves the
-        weight-gradient half of the critic's backward pass.
-        """
-        for param in self._critic_params:
-            param.requires_grad_(False)
-        try:
-            return self.critic(obs, actions)
-        finally:
-            for param in self._critic_params:
-                param.requires_grad_(True)
+        Step ``optimizer``'s parameters along the gradient of ``loss`` (and only theirs: the actor loss computes
+        no gradient for the critic's weights), unless the loss is not finite: then nothing changes, and
+        ``train`` reports it (see ``on_non_finite``).
 
-    def _optimizer_step(self, optimizer: th.optim.Optimizer, loss: th.Tensor, name: str) -> None:
-        """Back-propagate ``loss`` and step ``optimizer``, unless the loss is not finite (see ``on_non_finite``)."""
-        optimizer.zero_grad(set_to_none=True)
-        if not th.isfinite(loss):
-            self._handle_non_finite(name, loss)
+        :return: the loss, detached
+        """
+        finite = th.isfinite(loss)
+        if supports_tensor_step(optimizer):
+            state, constants = self._adam_of(optimizer)
+            grads = th.autograd.grad(loss, state[0], allow_unused=True, materialize_grads=True)
+            with th.no_grad():
+                adam_step(state, grads, lr, finite, **constants)
+        else:  # another torch.optim optimizer: its own step (a graph break when compiled)
+            params = optimizer.param_groups[0]["params"]
+            grads = th.autograd.grad(loss, params, allow_unused=True, materialize_grads=True)
+            if finite:
+                for param, grad in zip(params, grads, strict=True):
+                    param.grad = grad
+                optimizer.step()
+                optimizer.zero_grad(set_to_none=True)
+        return loss.detach()
+
+    def _check_finite_losses(self, stats: dict[str, list[th.Tensor]], means: dict[str, float], gradient_steps: int) -> None:
+        """After the gradient steps of ``train``: count or raise on the non-finite losses."""
+        names = [key for key in self._guarded_losses if key in means]
+        if all(math.isfinite(means[key]) for key in names):  # a mean is finite iff all its losses are
             return
-        loss.backward()
-        optimizer.step()
-
-    def _handle_non_finite(self, name: str, loss: th.Tensor) -> None:
+        losses = th.stack([th.stack(stats[key]) for key in names])  # (n_losses, gradient_steps)
+        non_finite = ~th.isfinite(losses)
         if self.on_non_finite == "skip":
-            self.skipped_updates += 1
+            self.skipped_updates += int(non_finite.sum())
             return
+        loss_index, step_index = (int(i) for i in non_finite.nonzero()[0])
+        gradient_step = self._n_updates - gradient_steps + step_index + 1
         raise NonFiniteLossError(
-            f"{type(self).__name__}: the {name} is {loss.item()} at timestep {self.num_timesteps} "
-            f"(gradient step {self._n_updates}); nothing was updated with it. Check the environment's rewards and "
-            "observations for NaN/inf, lower the learning rate, or pass on_non_finite='skip' to skip such updates."
+            f"{type(self).__name__}: the {self._guarded_losses[names[loss_index]]} is "
+            f"{losses[loss_index, step_index].item()} at timestep {self.num_timesteps} (gradient step {gradient_step}); "
+            "nothing was updated with it. Check the environment's rewards and observations for NaN/inf, lower the "
+            "learning rate, or pass on_non_finite='skip' to skip such updates."
         )
 
     @th.no_grad()
@@ -211,12 +326,16 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         if self._critic_target_stats:
             th._foreach_copy_(self._critic_target_stats, self._critic_stats)
 
-    def _record_train_stats(self, stats: dict[str, list[th.Tensor]]) -> None:
-        """Log the means of per-gradient-step statistics with one conversion per call of ``train``."""
+    def _record_train_stats(self, stats: dict[str, list[th.Tensor]], gradient_steps: int) -> None:
+        """Check the losses and log the means of the per-gradient-step statistics, with one device sync per call."""
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        for key, values in stats.items():
-            if values:
-                self.logger.record(f"train/{key}", th.stack(values).mean().item())
+        if not stats:
+            return
+        values = th.stack([th.stack(v).mean() for v in stats.values()]).tolist()
+        means = dict(zip(stats, values, strict=True))
+        self._check_finite_losses(stats, means, gradient_steps)
+        for key, value in means.items():
+            self.logger.record(f"train/{key}", value)
         if self.skipped_updates:
             self.logger.record("train/skipped_updates", self.skipped_updates)
 
@@ -229,6 +348,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfEnsembleCriticAlgorithm:
+        self._resolve_compile_update(total_timesteps)
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
@@ -280,7 +400,15 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             "_critic_target_params",
             "_critic_stats",
             "_critic_target_stats",
+            "_adam",
+            "_compiled_step",
+            "_lr_tensor",
+            "_use_compiled",
         ]
+
+    def set_parameters(self, *args: Any, **kwargs: Any) -> None:
+        super().set_parameters(*args, **kwargs)
+        self._reset_update_state()  # loading replaced the optimizers' state tensors
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "actor.optimizer", "critic.optimizer"], []

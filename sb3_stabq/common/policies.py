@@ -103,9 +103,6 @@ class EnsembleCriticPolicy(BasePolicy):
         actor_kwargs: dict[str, Any] | None = None,
         share_features_extractor: bool = False,
     ) -> None:
-        if optimizer_class in (th.optim.Adam, th.optim.AdamW):
-            # One multi-tensor kernel per update instead of a Python loop over parameters (same formula).
-            optimizer_kwargs = {"foreach": True, **(optimizer_kwargs or {})}
         super().__init__(
             observation_space,
             action_space,

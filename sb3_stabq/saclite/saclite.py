@@ -8,8 +8,9 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples, GymEnv, ReplayBufferSamples, Schedule
 
+from sb3_stabq.common.compile import CompileUpdate
 from sb3_stabq.common.losses import entropy_coef_loss, max_entropy_actor_loss
 from sb3_stabq.common.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
 from sb3_stabq.saclite.policies import (
@@ -57,6 +58,8 @@ class SACLite(EnsembleCriticAlgorithm):
     :param inference_coef: weight of the maximum-likelihood loss of VQL's inference network q(z|a,s)
     :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
+    :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
+        ``learn()`` call of at least 100k steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
     :param stats_window_size: episodes averaged for rollout logging
     :param tensorboard_log: tensorboard log folder
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``n_critics``, ``critic_norm``,
@@ -103,6 +106,7 @@ class SACLite(EnsembleCriticAlgorithm):
         inference_coef: float = 1.0,
         asymmetry: float = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
+        compile_update: CompileUpdate = "auto",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -135,6 +139,7 @@ class SACLite(EnsembleCriticAlgorithm):
             seed=seed,
             asymmetry=asymmetry,
             on_non_finite=on_non_finite,
+            compile_update=compile_update,
         )
         self.ent_coef = ent_coef
         self.target_entropy = target_entropy
@@ -169,59 +174,43 @@ class SACLite(EnsembleCriticAlgorithm):
             raise ValueError(f"ent_coef={ent_coef!r}: use 'auto', 'auto_<initial value > 0>' (e.g. 'auto_0.1') or a float.")
         return init_value
 
-    def train(self, gradient_steps: int, batch_size: int = 256) -> None:
-        self.policy.set_training_mode(True)
-        optimizers = [self.actor.optimizer, self.critic.optimizer]
-        if self.ent_coef_optimizer is not None:
-            optimizers.append(self.ent_coef_optimizer)
-        self._update_learning_rate(optimizers)
-        stats: dict[str, list[th.Tensor]] = {
-            "critic_loss": [],
-            "actor_loss": [],
-            "q_mean": [],
-            "ent_coef": [],
-            "log_prob_per_dim": [],
-        }
-        for _ in range(gradient_steps):
-            self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            with th.no_grad():
-                next_actions, _ = self.actor.action_log_prob(data.next_observations)
-            critic_loss, q_mean = self._critic_step(data, next_actions)
+    _guarded_losses: ClassVar[dict[str, str]] = {
+        **EnsembleCriticAlgorithm._guarded_losses,
+        "ent_coef_loss": "entropy coefficient loss",
+    }
 
-            actor_loss, log_prob = self._actor_loss(data.observations)
-            ent_coef = self._entropy_step(log_prob.detach())
-            stats["ent_coef"].append(ent_coef)
-            self._optimizer_step(self.actor.optimizer, actor_loss, "actor loss")
-            self._update_target()
+    def _optimizers(self) -> list[th.optim.Optimizer]:
+        optimizers = super()._optimizers()
+        return optimizers if self.ent_coef_optimizer is None else [*optimizers, self.ent_coef_optimizer]
 
-            stats["critic_loss"].append(critic_loss)
-            stats["actor_loss"].append(actor_loss.detach())
-            stats["q_mean"].append(q_mean)
-            stats["log_prob_per_dim"].append(log_prob.detach().mean() / self.actor.action_dim)
-        self._record_train_stats(stats)
+    def _gradient_step(self, data: ReplayBufferSamples | DictReplayBufferSamples, lr: th.Tensor) -> dict[str, th.Tensor]:
+        with th.no_grad():
+            next_actions, _ = self.actor.action_log_prob(data.next_observations)
+        critic_loss, q_mean = self._critic_step(data, next_actions, lr)
+
+        beta = self._current_ent_coef()  # the actor step uses beta from before this step's entropy update
+        actor_loss, log_prob = self._actor_loss(data.observations, beta)
+        stats = {"critic_loss": critic_loss, "q_mean": q_mean, "ent_coef": beta.reshape(())}
+        if self.log_ent_coef is not None and self.ent_coef_optimizer is not None:
+            ent_coef_loss = entropy_coef_loss(self.log_ent_coef, log_prob.detach(), float(self.target_entropy))
+            stats["ent_coef_loss"] = self._optimizer_step(self.ent_coef_optimizer, ent_coef_loss, lr)
+        stats["actor_loss"] = self._optimizer_step(self.actor.optimizer, actor_loss, lr)
+        self._update_target()
+        stats["log_prob_per_dim"] = log_prob.detach().mean() / self.actor.action_dim
+        return stats
 
     def _current_ent_coef(self) -> th.Tensor:
         return self.ent_coef_tensor if self.log_ent_coef is None else self.log_ent_coef.detach().exp()
 
-    def _actor_loss(self, obs: Any) -> tuple[th.Tensor, th.Tensor]:
+    def _actor_loss(self, obs: Any, beta: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """The actor loss and the log-probabilities of its actions; VQL adds the fit of its inference network."""
-        beta = self._current_ent_coef()
         if isinstance(self.actor, VQLActor):
             actions, log_prob, z, features = self.actor.sample_with_latent(obs)
-            loss = max_entropy_actor_loss(self._actor_q(obs, actions), log_prob, beta)
+            loss = max_entropy_actor_loss(self.critic(obs, actions), log_prob, beta)
             inference_nll = -self.actor.inference_log_prob(features.detach(), actions.detach(), z.detach()).mean()
             return loss + self.inference_coef * inference_nll, log_prob
         actions, log_prob = self.actor.action_log_prob(obs)
-        return max_entropy_actor_loss(self._actor_q(obs, actions), log_prob, beta), log_prob
-
-    def _entropy_step(self, log_prob: th.Tensor) -> th.Tensor:
-        """Automatic entropy tuning (one Adam step on log beta); returns the beta used by this actor step."""
-        beta = self._current_ent_coef()
-        if self.log_ent_coef is not None and self.ent_coef_optimizer is not None:
-            loss = entropy_coef_loss(self.log_ent_coef, log_prob, float(self.target_entropy))
-            self._optimizer_step(self.ent_coef_optimizer, loss, "entropy coefficient loss")
-        return beta
+        return max_entropy_actor_loss(self.critic(obs, actions), log_prob, beta), log_prob
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "log_ent_coef", "ent_coef_optimizer", "ent_coef_tensor"]

@@ -9,8 +9,9 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples, GymEnv, ReplayBufferSamples, Schedule
 
+from sb3_stabq.common.compile import CompileUpdate
 from sb3_stabq.common.losses import actor_q_loss
 from sb3_stabq.common.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
 from sb3_stabq.td2gn.policies import CnnPolicy, DeterministicActor, MlpPolicy, MultiInputPolicy, TD2GNPolicy
@@ -61,6 +62,8 @@ class TD2GN(EnsembleCriticAlgorithm):
     :param actor_noise: std of the noise on the action of the actor loss (0: plain deterministic policy gradient)
     :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
+    :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
+        ``learn()`` call of at least 100k steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
     :param stats_window_size: episodes averaged for rollout logging
     :param tensorboard_log: tensorboard log folder
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``n_critics``, ``critic_norm``,
@@ -102,6 +105,7 @@ class TD2GN(EnsembleCriticAlgorithm):
         actor_noise: float = 0.2,
         asymmetry: float = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
+        compile_update: CompileUpdate = "auto",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -134,6 +138,7 @@ class TD2GN(EnsembleCriticAlgorithm):
             seed=seed,
             asymmetry=asymmetry,
             on_non_finite=on_non_finite,
+            compile_update=compile_update,
         )
         self.exploration_noise = exploration_noise
         self.target_policy_noise = target_policy_noise
@@ -148,25 +153,15 @@ class TD2GN(EnsembleCriticAlgorithm):
             action_dim = self.action_space.shape[0]  # type: ignore[index]
             self.action_noise = NormalActionNoise(np.zeros(action_dim), self.exploration_noise * np.ones(action_dim))
 
-    def train(self, gradient_steps: int, batch_size: int = 256) -> None:
-        self.policy.set_training_mode(True)
-        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        stats: dict[str, list[th.Tensor]] = {"critic_loss": [], "actor_loss": [], "q_mean": []}
-        for _ in range(gradient_steps):
-            self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            with th.no_grad():
-                next_actions = clipped_noise_action(
-                    self.actor(data.next_observations), self.target_policy_noise, self.target_noise_clip
-                )
-            critic_loss, q_mean = self._critic_step(data, next_actions)
+    def _gradient_step(self, data: ReplayBufferSamples | DictReplayBufferSamples, lr: th.Tensor) -> dict[str, th.Tensor]:
+        with th.no_grad():
+            next_actions = clipped_noise_action(
+                self.actor(data.next_observations), self.target_policy_noise, self.target_noise_clip
+            )
+        critic_loss, q_mean = self._critic_step(data, next_actions, lr)
 
-            actions = clipped_noise_action(self.actor(data.observations), self.actor_noise, self.target_noise_clip)
-            actor_loss = actor_q_loss(self._actor_q(data.observations, actions))
-            self._optimizer_step(self.actor.optimizer, actor_loss, "actor loss")
-            self._update_target()
-
-            stats["critic_loss"].append(critic_loss)
-            stats["actor_loss"].append(actor_loss.detach())
-            stats["q_mean"].append(q_mean)
-        self._record_train_stats(stats)
+        actions = clipped_noise_action(self.actor(data.observations), self.actor_noise, self.target_noise_clip)
+        actor_loss = actor_q_loss(self.critic(data.observations, actions))
+        actor_loss = self._optimizer_step(self.actor.optimizer, actor_loss, lr)
+        self._update_target()
+        return {"critic_loss": critic_loss, "actor_loss": actor_loss, "q_mean": q_mean}
