@@ -99,8 +99,11 @@ def main() -> None:
     print(f"# GPU check: {th.cuda.get_device_name()}, {env_id()}\n\nMachine: {machine()}; CUDA {th.version.cuda}\n")
     print(f"Command: `bash benchmarks/gpu_check.sh --steps {args.steps}` ({time.strftime('%Y-%m-%d %H:%M')})\n")
     differences = _child("--equality")
-    print("Largest parameter difference to the eager update after 3 updates on a fixed batch: "
-          + ", ".join(f"compile_update={mode}: {value:.2e}" for mode, value in differences.items()) + "\n")
+    print(
+        "Largest parameter difference to the eager update after 3 updates on a fixed batch: "
+        + ", ".join(f"compile_update={mode}: {value:.2e}" for mode, value in differences.items())
+        + "\n"
+    )
     print("| contender | steps/s | warm-up s (incl. compilation) |\n|---|---|---|")
     rates = {}
     for label, contender, compile_update in RUNS:

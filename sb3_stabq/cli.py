@@ -2,7 +2,8 @@
 
 ``sb3-stabq demo`` trains an agent briefly and prints its evaluated return; ``sb3-stabq bench SUITE.yml`` runs a
 benchmark suite (``zoo_configs/``) as RL Zoo training runs and writes its report; ``sb3-stabq report RESULTS``
-rewrites the report of a results folder.
+rewrites the report of a results folder; ``sb3-stabq tune-alpha`` runs (or reports) an Optuna study of the
+asymmetry alone, several seeds per trial (``sb3_stabq.zoo.tune_alpha``).
 """
 
 from __future__ import annotations
@@ -87,8 +88,22 @@ def main(argv: Sequence[str] | None = None) -> None:
     report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")
     report_parser.add_argument("results", help="a results folder written by `sb3-stabq bench`")
     report_parser.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
+    tune_parser = commands.add_parser(
+        "tune-alpha", help="an Optuna study of alpha alone (other hyperparameters from the zoo YAML), K seeds per trial"
+    )
+    from sb3_stabq.zoo.tune_alpha import add_arguments
+
+    add_arguments(tune_parser)
     args = parser.parse_args(argv)
-    if args.command == "demo":
+    if args.command == "tune-alpha":
+        from sb3_stabq.zoo.tune_alpha import TuneAlphaError
+        from sb3_stabq.zoo.tune_alpha import main as tune_alpha
+
+        try:
+            tune_alpha(args)
+        except TuneAlphaError as error:
+            parser.exit(2, f"sb3-stabq tune-alpha: error: {error}\n")
+    elif args.command == "demo":
         demo(args.algo, args.env, args.timesteps, args.seed, args.learning_starts, args.asymmetry)
     elif args.command == "bench":
         from sb3_stabq.bench.suite import SuiteError

@@ -117,7 +117,7 @@ def test_optimize_aql_records_the_asymmetry_and_exports_a_yaml_entry(tmp_path):
     run_workers(storage, "aql-pendulum", tmp_path, workers=1)
     trials = completed_trials(storage, "aql-pendulum")
     assert len(trials) == 2
-    assert all(0.05 <= trial.params["asymmetry"] <= 0.95 for trial in trials)
+    assert all(0.05 <= trial.params["asymmetry"] <= 0.99 for trial in trials)
     best = max(trials, key=lambda trial: trial.value)
     result = subprocess.run(
         [sys.executable, "-m", "sb3_stabq.zoo", "best-params", "--storage", storage, "--study-name", "aql-pendulum",

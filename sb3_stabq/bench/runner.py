@@ -40,6 +40,15 @@ from sb3_stabq.bench.suite import Run, Suite, SuiteError
 DONE_FILE = "run.json"
 
 
+def _die_with_parent() -> None:
+    """In a zoo child (Linux): receive SIGTERM when the runner dies, even by SIGKILL, instead of training on as an
+    orphan into a run folder that the next runner starts afresh."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
 class _ZooProcesses:
     """The zoo processes this runner started, so that an interrupted runner stops them instead of leaving them
     training (a Ctrl-C reaches them too, but a signal sent to the runner alone does not)."""
@@ -55,7 +64,9 @@ class _ZooProcesses:
         with self._lock:
             if self._stopping:
                 return None
-            process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=environment)
+            process = subprocess.Popen(
+                command, stdout=log, stderr=subprocess.STDOUT, env=environment, preexec_fn=_die_with_parent
+            )
             self._running.add(process)
         try:
             returncode = process.wait()

@@ -67,7 +67,7 @@ def compile_gradient_step(step: F, cuda_graphs: bool) -> F:
 
     @functools.wraps(step)
     def run(*args: Any, **kwargs: Any) -> Any:
-        with th._dynamo.config.patch(**settings):
+        with th._dynamo.config.patch(settings):
             if cuda_graphs:
                 th.compiler.cudagraph_mark_step_begin()
                 return {key: value.clone() for key, value in compiled(*args, **kwargs).items()}

@@ -48,17 +48,20 @@ def _finish(trial: optuna.Trial, params: dict[str, Any], additional_args: dict[s
 
 
 def sample_td2gn_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict[str, Any]) -> dict[str, Any]:
-    """TD2GN: the common parameters, exploration noise, and the asymmetry of its twin-critic loss."""
+    """TD2GN: the common parameters, exploration noise, and the asymmetry of its twin-critic loss (table 3.1's range)."""
     params = _sample_common(trial)
     params["exploration_noise"] = trial.suggest_float("exploration_noise", 0.05, 0.5)
-    params["asymmetry"] = trial.suggest_float("asymmetry", 0.3, 0.7)
+    params["asymmetry"] = trial.suggest_float("asymmetry", 0.05, 0.99)
     return _finish(trial, params, additional_args)
 
 
 def sample_aql_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict[str, Any]) -> dict[str, Any]:
-    """AQL: alpha over (0.05, 0.95) (thesis table 3.1 spans 0.1-0.99), exploration noise, the common parameters."""
+    """
+    AQL: alpha over [0.05, 0.99] (thesis table 3.1 spans 0.1-0.99), exploration noise, the common parameters.
+    This searches alpha jointly with the others; ``sb3-stabq tune-alpha`` tunes alpha alone, several seeds a trial.
+    """
     params = _sample_common(trial)
-    params["asymmetry"] = trial.suggest_float("asymmetry", 0.05, 0.95)
+    params["asymmetry"] = trial.suggest_float("asymmetry", 0.05, 0.99)
     params["exploration_noise"] = trial.suggest_float("exploration_noise", 0.05, 0.5)
     return _finish(trial, params, additional_args)
 
