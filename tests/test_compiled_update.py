@@ -69,8 +69,8 @@ def test_cuda_options_fail_clearly_without_cuda():
         pytest.skip("this machine has CUDA")
     with pytest.raises(ValueError, match=r"'cuda-graphs' .* needs device='cuda'.*use compile_update=True"):
         _model("td2gn", "cuda-graphs")
-    with pytest.raises(ValueError, match=r"device='cuda', but torch.cuda.is_available\(\) is False"):
-        _model("td2gn", True, device="cuda")
+    with pytest.raises(ValueError, match=r"torch.cuda.is_available\(\) is False"):  # SB3 put device="cuda" on the CPU
+        _model("td2gn", "cuda-graphs", device="cuda")
 
 
 class _CountTrainLogs(BaseCallback):

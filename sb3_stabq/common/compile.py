@@ -43,15 +43,6 @@ def check_compile_update(compile_update: Any, device: th.device) -> None:
         )
 
 
-def check_cuda_device(device: Any) -> None:
-    """A model asked for on CUDA on a machine without it fails here, instead of silently training on the CPU."""
-    if device != "auto" and th.device(device).type == "cuda" and not th.cuda.is_available():
-        raise ValueError(
-            f"device={device!r}, but torch.cuda.is_available() is False here (installed torch {th.__version__}): "
-            "use device='cpu' (or 'auto'), or install a CUDA build of PyTorch on a machine with an NVIDIA GPU."
-        )
-
-
 def compile_gradient_step(step: F, cuda_graphs: bool) -> F:
     """
     ``step`` compiled with ``torch.compile`` (see the module docstring), with CUDA-graph capture if

@@ -35,7 +35,6 @@ from sb3_stabq.common.compile import (
     AUTO_COMPILE_MIN_STEPS,
     CompileUpdate,
     check_compile_update,
-    check_cuda_device,
     compile_gradient_step,
 )
 from sb3_stabq.common.critics import EnsembleCritic
@@ -128,7 +127,6 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         compile_update: CompileUpdate = "auto",
         **kwargs: Any,
     ) -> None:
-        check_cuda_device(kwargs.get("device", "auto"))
         kwargs.update(sde_support=False, supported_action_spaces=(spaces.Box,), support_multi_env=True)
         super().__init__(*args, **kwargs)
         self.asymmetry = asymmetry
