@@ -42,11 +42,11 @@ def demo(algo: str, env_id: str, timesteps: int, seed: int, learning_starts: int
     return float(mean_return)  # type: ignore[arg-type]
 
 
-def bench(suite_path: str, results: str | None, jobs: int, shard_text: str, dry_run: bool, report: bool) -> int:
+def bench(suite_path: str, results: str | None, jobs: int, shard_text: str | None, dry_run: bool, report: bool) -> int:
     """Run a suite (or one shard of it); write the report once every run of the suite is finished."""
     from sb3_stabq.bench.aggregate import write_report
     from sb3_stabq.bench.runner import is_done, run_suite, train_command
-    from sb3_stabq.bench.suite import load_suite, parse_shard, shard
+    from sb3_stabq.bench.suite import load_suite, parse_shard, shard, shard_from_environment
     from sb3_stabq.zoo import register
 
     register()
@@ -54,7 +54,7 @@ def bench(suite_path: str, results: str | None, jobs: int, shard_text: str, dry_
 
     suite = load_suite(suite_path, known_algos=set(rl_zoo3.utils.ALGOS))
     folder = results or f"results/{suite.name}"
-    runs = shard(suite.runs(), *parse_shard(shard_text))
+    runs = shard(suite.runs(), *parse_shard(shard_text or shard_from_environment()))
     if dry_run:
         for run in runs:
             state = "done" if is_done(run, folder) else "todo"
@@ -82,7 +82,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     bench_parser.add_argument("suite", help="the suite's YAML file")
     bench_parser.add_argument("--results", default=None, help="results folder (default results/SUITE_NAME), shareable")
     bench_parser.add_argument("--jobs", type=int, default=1, help="runs trained at a time (one torch thread each)")
-    bench_parser.add_argument("--shard", default="1/1", help="i/N: run every N-th run starting at the i-th")
+    bench_parser.add_argument(
+        "--shard",
+        default=None,
+        help="i/N: run every N-th run starting at the i-th (default: the task of a Slurm job array, else 1/1)",
+    )
     bench_parser.add_argument("--dry-run", action="store_true", help="list the runs and their zoo commands")
     bench_parser.add_argument("--no-report", action="store_true", help="do not write the report at the end")
     report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")

@@ -231,3 +231,70 @@ def test_interrupt_stops_the_suite_and_keeps_nothing_half_done(tmp_path, whom):
     assert not (run_dirs[0] / "run.json").exists()
     assert not run_dirs[1].exists(), "a run was started after the interrupt"
     assert zoo_processes_of(results) == []
+
+
+@pytest.mark.parametrize(
+    ("environ", "expected"),
+    [
+        ({}, "1/1"),
+        (
+            {
+                "SLURM_ARRAY_TASK_ID": "3",
+                "SLURM_ARRAY_TASK_MIN": "1",
+                "SLURM_ARRAY_TASK_MAX": "4",
+                "SLURM_ARRAY_TASK_COUNT": "4",
+            },
+            "3/4",
+        ),
+        (
+            {
+                "SLURM_ARRAY_TASK_ID": "0",
+                "SLURM_ARRAY_TASK_MIN": "0",
+                "SLURM_ARRAY_TASK_MAX": "2",
+                "SLURM_ARRAY_TASK_COUNT": "3",
+            },
+            "1/3",
+        ),
+    ],
+)
+def test_shard_from_a_slurm_job_array(environ, expected):
+    from sb3_stabq.bench.suite import shard_from_environment
+
+    assert shard_from_environment(environ) == expected
+
+
+def test_a_stepped_slurm_array_is_refused():
+    from sb3_stabq.bench.suite import SuiteError, shard_from_environment
+
+    environ = {
+        "SLURM_ARRAY_TASK_ID": "2",
+        "SLURM_ARRAY_TASK_MIN": "0",
+        "SLURM_ARRAY_TASK_MAX": "4",
+        "SLURM_ARRAY_TASK_COUNT": "3",
+    }
+    with pytest.raises(SuiteError, match="contiguous --array"):
+        shard_from_environment({**environ, "SLURM_ARRAY_TASK_STEP": "2"})
+
+
+def test_bench_dry_run_takes_its_shard_from_slurm(tmp_path, monkeypatch, capsys):
+    from sb3_stabq.cli import main
+
+    suite = tmp_path / "suite.yml"
+    suite.write_text(
+        "name: s\nenvs: [Pendulum-v1]\nseeds: 4\nbudget: {n_timesteps: 100, eval_freq: 50, eval_episodes: 1}\n"
+        "algorithms:\n  TD2GN: {algo: td2gn}\n"
+    )
+    slurm = {
+        "SLURM_ARRAY_TASK_ID": "2",
+        "SLURM_ARRAY_TASK_MIN": "1",
+        "SLURM_ARRAY_TASK_MAX": "2",
+        "SLURM_ARRAY_TASK_COUNT": "2",
+    }
+    for key, value in slurm.items():
+        monkeypatch.setenv(key, value)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", str(suite), "--results", str(tmp_path / "r"), "--dry-run"])
+    assert exit_info.value.code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[1] for line in lines] == ["TD2GN/Pendulum-v1/seed", "TD2GN/Pendulum-v1/seed"]
+    assert [line.split(":")[0].split()[-1] for line in lines] == ["1", "3"]  # seeds 1 and 3: every 2nd run from the 2nd

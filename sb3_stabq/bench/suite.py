@@ -189,6 +189,28 @@ def parse_shard(text: str) -> tuple[int, int]:
     return index, count
 
 
+def shard_from_environment(environ: dict[str, str] | None = None) -> str:
+    """
+    The shard of a Slurm job array (``sbatch --array=A-B``): task ``SLURM_ARRAY_TASK_ID`` of
+    ``SLURM_ARRAY_TASK_COUNT``, counted from ``SLURM_ARRAY_TASK_MIN`` (arrays may start at 0 or 1); ``"1/1"``
+    outside a job array. The array must be contiguous (no ``:step``, no list), so that the tasks cover the suite.
+    """
+    env = dict(os.environ if environ is None else environ)
+    if "SLURM_ARRAY_TASK_ID" not in env:
+        return "1/1"
+    try:
+        task, low, count = (int(env[key]) for key in ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_MIN", "SLURM_ARRAY_TASK_COUNT"))
+        high = int(env.get("SLURM_ARRAY_TASK_MAX", low + count - 1))
+    except (KeyError, ValueError) as error:
+        raise SuiteError(f"incomplete Slurm array variables ({error}): pass --shard i/N explicitly") from None
+    if high - low + 1 != count or int(env.get("SLURM_ARRAY_TASK_STEP", 1)) != 1:
+        raise SuiteError(
+            f"the Slurm array {low}-{high} has {count} tasks, not one per index: use a contiguous --array=A-B "
+            "(no step or list), or pass --shard i/N explicitly"
+        )
+    return f"{task - low + 1}/{count}"
+
+
 def shard(runs: list[Run], index: int, count: int) -> list[Run]:
     """Shard ``index`` of ``count`` (1-based): every ``count``-th run. Shards are disjoint and cover the suite."""
     return runs[index - 1 :: count]

@@ -109,6 +109,43 @@ class EnsembleResidualBlock(nn.Module):
         return x + self.branch(x)
 
 
+def residual_trunk(
+    n_members: int, input_dim: int, n_blocks: int, norm: NormType, n_groups: int | None, widths: tuple[int, int]
+) -> nn.Sequential:
+    """
+    The hidden part of thesis section 2.2's scaled networks: ``Linear -> Norm -> ReLU`` from the input to the block
+    width, then ``n_blocks`` residual blocks (:class:`EnsembleResidualBlock`); output ``(n_members, batch, widths[1])``.
+    """
+    if n_blocks < 1:
+        raise ValueError(f"a residual network (critic_arch/actor_arch='residual') needs n_blocks >= 1, got {n_blocks}.")
+    return nn.Sequential(
+        *_normalized_layer(n_members, input_dim, widths[1], norm, n_groups),
+        *(EnsembleResidualBlock(n_members, widths, norm, n_groups) for _ in range(n_blocks)),
+    )
+
+
+class ResidualMLP(nn.Module):
+    """
+    The residual trunk of one network (the actors of thesis 2.2: "scaled up with the residual blocks just like the
+    critic"): ``(batch, input_dim) -> (batch, widths[1])``.
+
+    :param input_dim: size of the input (the features)
+    :param n_blocks: residual blocks
+    :param norm: ``"group"``, ``"layer"`` or ``None``
+    :param n_groups: groups of the GroupNorm (``None``: the thesis' rule)
+    :param widths: (inner width, block width) of a block
+    """
+
+    def __init__(
+        self, input_dim: int, n_blocks: int, norm: NormType, n_groups: int | None, widths: tuple[int, int] = RESIDUAL_WIDTHS
+    ) -> None:
+        super().__init__()
+        self.trunk = residual_trunk(1, input_dim, n_blocks, norm, n_groups, widths)
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return self.trunk(x).squeeze(0)
+
+
 class EnsembleResidualMLP(nn.Module):
     """
     The scaled critic of thesis section 2.2: the input is projected once to the block width
@@ -133,14 +170,8 @@ class EnsembleResidualMLP(nn.Module):
         widths: tuple[int, int] = RESIDUAL_WIDTHS,
     ) -> None:
         super().__init__()
-        if n_blocks < 1:
-            raise ValueError(f"critic_arch='residual' needs n_blocks >= 1, got n_blocks={n_blocks}.")
-        block_width = widths[1]
-        self.hidden = nn.Sequential(
-            *_normalized_layer(n_members, input_dim, block_width, norm, n_groups),
-            *(EnsembleResidualBlock(n_members, widths, norm, n_groups) for _ in range(n_blocks)),
-        )
-        self.head = EnsembleLinear(n_members, block_width, 1)
+        self.hidden = residual_trunk(n_members, input_dim, n_blocks, norm, n_groups, widths)
+        self.head = EnsembleLinear(n_members, widths[1], 1)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
         return self.head(self.hidden(x))

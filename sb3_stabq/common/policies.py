@@ -17,7 +17,7 @@ from stable_baselines3.common.torch_layers import (
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_stabq.common.actors import MlpActorBase
+from sb3_stabq.common.actors import ActorArch, MlpActorBase
 from sb3_stabq.common.critics import EnsembleCritic
 from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, CriticArch
 from sb3_stabq.common.layers import NormType
@@ -69,6 +69,8 @@ class EnsembleCriticPolicy(BasePolicy):
     :param residual_widths: (inner, block) widths of a residual block
     :param use_target_critic: keep an EMA copy of the critic for the TD target (set by the algorithm from tau)
     :param actor_norm: normalization of the actor's hidden layers (``None`` by default, as in the thesis)
+    :param actor_arch: ``"mlp"`` or ``"residual"`` (thesis 2.2: the deterministic and squashed-Gaussian actors
+        "scaled up with the residual blocks just like the critic", ``n_blocks`` blocks of ``residual_widths``)
     :param actor_kwargs: further arguments of ``actor_class`` (``n_flow_layers`` for CNF, ``latent_dim`` for VQL)
     :param share_features_extractor: as in SB3's TD3/SAC: the critic uses the actor's features extractor, which
         then learns from the actor loss only (the critic computes its features without gradient); the target
@@ -102,6 +104,7 @@ class EnsembleCriticPolicy(BasePolicy):
         actor_norm: NormType = None,
         actor_kwargs: dict[str, Any] | None = None,
         share_features_extractor: bool = False,
+        actor_arch: ActorArch = "mlp",
     ) -> None:
         super().__init__(
             observation_space,
@@ -114,10 +117,11 @@ class EnsembleCriticPolicy(BasePolicy):
             normalize_images=normalize_images,
         )
         self.net_arch = DEFAULT_NET_ARCH if net_arch is None else net_arch
-        self.actor_arch, critic_net_arch = get_actor_critic_arch(self.net_arch)
+        self.actor_net_arch, critic_net_arch = get_actor_critic_arch(self.net_arch)
         self.norm_groups = norm_groups
         self.use_target_critic = use_target_critic
         self.actor_norm = actor_norm
+        self.actor_arch = actor_arch
         self.actor_kwargs = actor_kwargs or {}
         self.share_features_extractor = share_features_extractor
         self.critic_kwargs: dict[str, Any] = {
@@ -140,10 +144,13 @@ class EnsembleCriticPolicy(BasePolicy):
             {
                 "observation_space": self.observation_space,
                 "action_space": self.action_space,
-                "net_arch": self.actor_arch,
+                "net_arch": self.actor_net_arch,
                 "actor_norm": self.actor_norm,
                 "norm_groups": self.norm_groups,
                 "normalize_images": self.normalize_images,
+                "actor_arch": self.actor_arch,
+                "n_blocks": self.critic_kwargs["n_blocks"],
+                "residual_widths": self.critic_kwargs["residual_widths"],
                 **self.actor_kwargs,
             }
         )
@@ -187,6 +194,7 @@ class EnsembleCriticPolicy(BasePolicy):
             actor_norm=self.actor_norm,
             actor_kwargs=self.actor_kwargs,
             share_features_extractor=self.share_features_extractor,
+            actor_arch=self.actor_arch,
             **{
                 key: critic_kwargs[key]
                 for key in ("n_critics", "critic_norm", "norm_groups", "critic_arch", "n_blocks", "residual_widths")

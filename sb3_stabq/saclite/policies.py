@@ -71,6 +71,8 @@ class StochasticActor(MlpActorBase):
 class SquashedGaussianActor(StochasticActor):
     """``a = tanh(z)``, ``z ~ N(mu(s), sigma(s)^2)``; exact log-density; the mode-like action is ``tanh(mu(s))``."""
 
+    supports_residual = True
+
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.head = GaussianHead(self.latent_dim_pi, self.action_dim)

@@ -20,6 +20,8 @@ class DeterministicActor(MlpActorBase):
     :class:`~sb3_stabq.common.actors.MlpActorBase`.
     """
 
+    supports_residual = True
+
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.mu = orthogonal_linear(self.latent_dim_pi, self.action_dim, gain=1.0)
