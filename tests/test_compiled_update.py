@@ -132,3 +132,25 @@ def test_compiled_update_can_skip_non_finite_losses():
     model.learn(200)
     assert model.skipped_updates > 0
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
+
+
+def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
+    """E.g. a compile-cache file left empty by an interrupted compilation: warn, train on eagerly, lose nothing."""
+    from torch._dynamo.exc import BackendCompilerFailed
+
+    from sb3_stabq.common import off_policy
+
+    def broken(step, cuda_graphs):
+        def run(*args):
+            raise BackendCompilerFailed(
+                lambda *a: None, ImportError("/tmp/torchinductor_x/ab/c.main.so: file too short"), None
+            )
+
+        return run
+
+    monkeypatch.setattr(off_policy, "compile_gradient_step", broken)
+    model = _model("td2gn", True)
+    with pytest.warns(RuntimeWarning, match=r"(?s)compiling the update failed.*file too short.*delete that cache"):
+        model.learn(80)
+    assert not model._use_compiled and model._n_updates == 30  # every gradient step of steps 50..80 ran, eagerly
+    assert all(th.isfinite(p).all() for p in model.policy.parameters())

@@ -28,6 +28,14 @@ AUTO_COMPILE_MIN_STEPS = 100_000
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+def is_compile_error(error: BaseException) -> bool:
+    """Whether ``error`` is a failed compilation (Dynamo wraps the backend's errors, e.g. a missing C++ compiler or a
+    damaged cache file), raised before the compiled graph ran."""
+    from torch._dynamo.exc import BackendCompilerFailed
+
+    return isinstance(error, BackendCompilerFailed)
+
+
 def check_compile_update(compile_update: Any, device: th.device) -> None:
     """Reject a value of ``compile_update`` that cannot work here, saying what to use instead."""
     if not (isinstance(compile_update, bool) or compile_update in ("auto", "cuda-graphs")):

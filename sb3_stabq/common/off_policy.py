@@ -17,6 +17,7 @@ import json
 import math
 import pathlib
 import pickle
+import warnings
 import zipfile
 import zlib
 from collections import defaultdict
@@ -36,6 +37,7 @@ from sb3_stabq.common.compile import (
     CompileUpdate,
     check_compile_update,
     compile_gradient_step,
+    is_compile_error,
 )
 from sb3_stabq.common.critics import EnsembleCritic
 from sb3_stabq.common.losses import check_asymmetry, ensemble_critic_loss, twin_min_td_target
@@ -214,6 +216,20 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             self._adam[key] = (adam_state(optimizer), hyperparameters(optimizer))
         return self._adam[key]
 
+    def _give_up_compiling(self, error: Exception) -> GradientStep:
+        """Compiling failed (no C++ compiler, a damaged compile cache, ...): warn and train on with the eager step."""
+        warnings.warn(
+            f"{type(self).__name__}: compiling the update failed ({type(error).__name__}: {str(error).strip()[:500]}); "
+            "training continues with the eager update, which computes the same numbers more slowly. If the message "
+            "names a file of the compile cache, delete that cache (TORCHINDUCTOR_CACHE_DIR, by default "
+            "/tmp/torchinductor_$USER: an interrupted compilation can leave a damaged file there); pass "
+            "compile_update=False to skip compiling.",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        self._use_compiled = False
+        return self._gradient_step
+
     def _resolve_compile_update(self, total_timesteps: int) -> None:
         """Decide for this ``learn()`` call whether ``train`` runs the compiled step (``"auto"``: long runs only)."""
         if self.compile_update == "auto":
@@ -234,7 +250,15 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         for _ in range(gradient_steps):
             self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            for key, value in step(data, self._lr_tensor).items():
+            try:
+                outputs = step(data, self._lr_tensor)
+            except Exception as error:
+                if not (self._use_compiled and is_compile_error(error)):
+                    raise
+                # Raised while compiling the one graph, before it ran: nothing was updated; the eager step is exact.
+                step = self._give_up_compiling(error)
+                outputs = step(data, self._lr_tensor)
+            for key, value in outputs.items():
                 stats[key].append(value)
         self._record_train_stats(stats, gradient_steps)
 
