@@ -25,3 +25,16 @@ class ReachTargetEnv(gym.Env):
         self._t += 1
         self._obs = self.np_random.uniform(-1, 1, 3).astype(np.float32)
         return self._obs, reward, False, self._t >= 20, {}
+
+
+class NaNRewardAfter(gym.Wrapper):
+    """``env`` whose rewards are NaN after ``after`` steps (for the non-finite-loss guard)."""
+
+    def __init__(self, env, after):
+        super().__init__(env)
+        self.after, self.steps = after, 0
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.steps += 1
+        return obs, (float("nan") if self.steps > self.after else reward), terminated, truncated, info

@@ -5,6 +5,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from envs import NaNRewardAfter
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 
@@ -106,19 +107,8 @@ def test_compiled_model_saves_loads_and_keeps_training(algo, tmp_path):
     assert state["step"].item() == loaded._n_updates > model._n_updates
 
 
-class _NaNRewardAfter(gym.Wrapper):
-    def __init__(self, env, after):
-        super().__init__(env)
-        self.after, self.steps = after, 0
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self.steps += 1
-        return obs, (float("nan") if self.steps > self.after else reward), terminated, truncated, info
-
-
 def test_compiled_update_stops_on_a_non_finite_loss_without_applying_it():
-    model = _model("td2gn", True, env=_NaNRewardAfter(gym.make("Pendulum-v1"), after=60))
+    model = _model("td2gn", True, env=NaNRewardAfter(gym.make("Pendulum-v1"), after=60))
     with pytest.raises(NonFiniteLossError, match=r"critic loss is nan at timestep \d+"):
         model.learn(200)
     assert 60 < model.num_timesteps < 200
@@ -128,7 +118,7 @@ def test_compiled_update_stops_on_a_non_finite_loss_without_applying_it():
 
 
 def test_compiled_update_can_skip_non_finite_losses():
-    model = _model("aql", True, env=_NaNRewardAfter(gym.make("Pendulum-v1"), after=60), on_non_finite="skip")
+    model = _model("aql", True, env=NaNRewardAfter(gym.make("Pendulum-v1"), after=60), on_non_finite="skip")
     model.learn(200)
     assert model.skipped_updates > 0
     assert all(th.isfinite(p).all() for p in model.policy.parameters())

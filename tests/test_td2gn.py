@@ -2,6 +2,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from envs import NaNRewardAfter
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.envs import BitFlippingEnv
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -182,19 +183,8 @@ def test_aql_requires_asymmetry_and_one_critic():
     assert AQL("MlpPolicy", "Pendulum-v1", asymmetry=0.6).critic.n_critics == 1
 
 
-class _NaNRewardAfter(gym.Wrapper):
-    def __init__(self, env, after):
-        super().__init__(env)
-        self.after, self.steps = after, 0
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self.steps += 1
-        return obs, (float("nan") if self.steps > self.after else reward), terminated, truncated, info
-
-
 def test_non_finite_loss_stops_with_the_timestep():
-    model = TD2GN("MlpPolicy", _NaNRewardAfter(gym.make("Pendulum-v1"), after=60), **_small())
+    model = TD2GN("MlpPolicy", NaNRewardAfter(gym.make("Pendulum-v1"), after=60), **_small())
     params_before = [p.clone() for p in model.critic.parameters()]
     with pytest.raises(NonFiniteLossError, match=r"critic loss is nan at timestep \d+"):
         model.learn(200)
@@ -204,7 +194,7 @@ def test_non_finite_loss_stops_with_the_timestep():
 
 
 def test_non_finite_loss_can_be_skipped():
-    model = TD2GN("MlpPolicy", _NaNRewardAfter(gym.make("Pendulum-v1"), after=60), on_non_finite="skip", **_small())
+    model = TD2GN("MlpPolicy", NaNRewardAfter(gym.make("Pendulum-v1"), after=60), on_non_finite="skip", **_small())
     model.learn(200)
     assert model.skipped_updates > 0
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
