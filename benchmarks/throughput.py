@@ -3,7 +3,7 @@
 Every contender trains HalfCheetah-v4 with batch 256, [256, 256] networks and one torch thread (one JAX
 thread for SBX) in a fresh subprocess; the rounds interleave the contenders (A B C ... A B C ...) so that
 a slow phase of the machine hits all of them. Our algorithms run the compiled update (``compile_update=True``,
-what ``"auto"`` picks for a run of 100k steps or more); ``td2gn-eager`` is TD2GN's eager update, what short runs
+what ``"auto"`` picks for a run of 50k training steps or more); ``td2gn-eager`` is TD2GN's eager update, what short runs
 use. Reported:
 
 - env-steps/s after ``learning_starts`` (median over rounds) and the ratios against the targets;

@@ -21,9 +21,10 @@ from typing import Any, Literal, TypeVar
 import torch as th
 
 CompileUpdate = bool | Literal["auto", "cuda-graphs"]
-# "auto" compiles when a learn() call trains at least this many steps: compiling costs 20-40 s the first time
-# (a few seconds from the cache) and saves a few ms per step.
-AUTO_COMPILE_MIN_STEPS = 100_000
+# "auto" compiles when a learn() call trains at least this many steps (after learning_starts): compiling costs
+# 17-27 s the first time here (6-7 s from the cache) and saves about 4.5 ms per TD2GN step, so a run of 50k
+# training steps gains minutes, while tests and the demo (at most 15k steps) are not slowed down.
+AUTO_COMPILE_MIN_STEPS = 50_000
 
 F = TypeVar("F", bound=Callable[..., Any])
 

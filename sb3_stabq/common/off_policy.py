@@ -106,7 +106,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         ``"skip"`` skips that update and counts it in ``train/skipped_updates``. Either way no parameter is
         updated with a non-finite loss.
     :param compile_update: ``"auto"`` (default) compiles the gradient step with ``torch.compile`` for a
-        ``learn()`` call of at least 100k training steps (a CUDA model is also captured in a CUDA graph) and runs
+        ``learn()`` call of at least 50k training steps (a CUDA model is also captured in a CUDA graph) and runs
         it eagerly otherwise; ``True`` always compiles, ``False`` never, ``"cuda-graphs"`` compiles and captures
         (CUDA only). Both paths compute the same update.
     :param kwargs: the arguments of SB3's ``OffPolicyAlgorithm``
