@@ -195,8 +195,8 @@ class AlphaObjective:
 
         curves = []
         for run in runs:
-            path = evaluations_file(run.directory(self.args.results))
-            try:
+            try:  # the folder may be being created, or removed (a restarted run), as this reads it
+                path = evaluations_file(run.directory(self.args.results))
                 with np.load(path) as data:  # type: ignore[arg-type]
                     curves.append((data["timesteps"].copy(), data["results"].mean(axis=1)))
             except Exception:  # not written yet, or being written
