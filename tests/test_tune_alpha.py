@@ -55,7 +55,7 @@ def _run_two_workers(storage: str, study: str, results) -> None:
 
 def test_two_workers_share_one_sqlite_study(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
-    optuna.create_study(storage=storage, study_name="tables")  # the tables exist before two workers start at once
+    # no study and no tables yet: the two workers race to create them
     _run_two_workers(storage, "aql-pendulum", tmp_path / "runs")
     _check_complete_study(storage, "aql-pendulum", tmp_path / "runs")
 
