@@ -7,7 +7,7 @@ import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_stabq import TD2GN, SACLite
-from sb3_stabq.common.ensemble import EnsembleLinear, EnsembleResidualBlock, ResidualMLP
+from sb3_stabq.common.ensemble import EnsembleLinear, EnsembleMLP, EnsembleResidualBlock, ResidualMLP
 
 SMALL_BLOCKS = {"actor_arch": "residual", "n_blocks": 2, "residual_widths": (64, 32)}
 
@@ -22,7 +22,7 @@ def test_residual_actor_has_the_thesis_widths_and_blocks():
     assert sum(isinstance(m, EnsembleResidualBlock) for m in latent.modules()) == 2
     assert model.actor.mu.in_features == 1024
     assert model.actor(th.zeros(5, 3)).shape == (5, 1)
-    assert isinstance(model.critic.q_net.hidden, th.nn.Sequential)  # the critic keeps its own architecture (mlp)
+    assert isinstance(model.critic.q_net, EnsembleMLP)  # the critic keeps its own architecture (mlp)
 
 
 def test_residual_block_adds_its_input():

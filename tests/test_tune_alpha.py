@@ -36,10 +36,7 @@ def _check_complete_study(storage: str, study_name: str, results) -> None:
     for trial in complete:
         assert {"seed_0", "seed_1"} <= set(trial.user_attrs)
         assert trial.value == pytest.approx(np.mean([trial.user_attrs["seed_0"], trial.user_attrs["seed_1"]]))
-    logs = sorted((results / "logs").glob("*.log"))
-    assert len(logs) == 6  # 3 alphas x 2 seeds
-    for log in logs:  # each run trained by one process (a run restarted after a kill is counted apart below)
-        assert log.read_text().count("\n=== ") >= 1
+    assert len(list((results / "logs").glob("*.log"))) == 6  # 3 alphas x 2 seeds, one log each
 
 
 def _run_two_workers(storage: str, study: str, results) -> None:

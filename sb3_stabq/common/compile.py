@@ -22,8 +22,9 @@ import torch as th
 
 CompileUpdate = bool | Literal["auto", "cuda-graphs"]
 # "auto" compiles when a learn() call trains at least this many steps (after learning_starts): compiling costs
-# 17-27 s the first time here (6-7 s from the cache) and saves about 4.5 ms per TD2GN step, so a run of 50k
-# training steps gains minutes, while tests and the demo (at most 15k steps) are not slowed down.
+# 17-27 s the first time here (6-7 s from the cache) and saves about 5 ms per TD2GN step (12.3 -> 7.4 ms,
+# benchmarks/results/throughput.md), so a run of 50k training steps gains minutes, while tests and the demo (at
+# most 15k steps) are not slowed down.
 AUTO_COMPILE_MIN_STEPS = 50_000
 
 F = TypeVar("F", bound=Callable[..., Any])

@@ -195,20 +195,13 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             return self._gradient_step
         if self._compiled_step is None:
             cuda_graphs = self.device.type == "cuda" and self.compile_update in ("auto", "cuda-graphs")
+            for optimizer in self._optimizers():  # the optimizer state exists before the step is traced
+                if supports_tensor_step(optimizer):
+                    for tensors in self._adam_of(optimizer)[0]:
+                        for tensor in tensors if cuda_graphs else ():
+                            th._dynamo.mark_static_address(tensor)  # stays at its address: no copy per replay
             self._compiled_step = compile_gradient_step(self._gradient_step, cuda_graphs)
-            if cuda_graphs:
-                self._mark_static_optimizer_state()
         return self._compiled_step
-
-    def _mark_static_optimizer_state(self) -> None:
-        """Tell the CUDA-graph capture that the optimizer state stays at its address (no copy per replay)."""
-        for optimizer in self._optimizers_with_state():
-            for tensors in self._adam_of(optimizer)[0]:
-                for tensor in tensors:
-                    th._dynamo.mark_static_address(tensor)
-
-    def _optimizers_with_state(self) -> list[th.optim.Optimizer]:
-        return [opt for opt in self._optimizers() if supports_tensor_step(opt)]
 
     def _adam_of(self, optimizer: th.optim.Optimizer) -> tuple[TensorState, dict[str, Any]]:
         key = id(optimizer)
@@ -243,8 +236,6 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         optimizers = self._optimizers()
         self._update_learning_rate(optimizers)
         self._lr_tensor.fill_(optimizers[0].param_groups[0]["lr"])
-        for optimizer in self._optimizers_with_state():
-            self._adam_of(optimizer)  # the state exists before the step is traced
         step = self._gradient_step_function()
         stats: dict[str, list[th.Tensor]] = defaultdict(list)
         for _ in range(gradient_steps):

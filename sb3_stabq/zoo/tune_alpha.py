@@ -52,6 +52,7 @@ from sb3_stabq.bench.runner import (
     zoo_hyperparams_entry,
 )
 from sb3_stabq.bench.suite import Run, Suite
+from sb3_stabq.zoo.study import open_storage as zoo_storage
 
 TABLE_3_1_GRID = (0.1, 0.2, 0.4, 0.5, 0.6, 0.7, 0.9, 0.99)
 ALPHA_LOW, ALPHA_HIGH = 0.001, 0.999  # the search space of alpha; the grid must lie in it
@@ -101,7 +102,7 @@ def open_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
 
     if url.endswith(".log"):
         Path(url).parent.mkdir(parents=True, exist_ok=True)
-        return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(url))  # type: ignore[attr-defined]
+        return zoo_storage(url)  # the zoo's convention: a journal file
     # Optuna >= 4.9: RetryHeartbeatStaleTrialCallback / heartbeat_stale_trial_callback; before: RetryFailed...
     name = "heartbeat_stale_trial_callback" if _retry_class() is not RetryFailedTrialCallback else "failed_trial_callback"
     callbacks: dict[str, Any] = {name: _retry_class()(max_retry=MAX_RETRY)}
