@@ -68,38 +68,48 @@ Walker2d-v5:
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
-# table 3.1: 1240 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy and the text says MuJoCo needs the most asymmetry: tune it
+# table 3.1 (1e6 steps, 12 seeds): -161, -117, 437, 1240 at alpha 0.1, 0.2, 0.4, 0.5 and 655 at 0.99; the 0.6-0.9
+# cells of the MuJoCo and Box2D rows are garbled in our copy of the thesis. alpha 0.7 here, and for Humanoid and
+# BipedalWalker below, rests on what is readable: (1) returns rise monotonically from 0.1 to 0.5 in all three rows;
+# (2) 0.99 is worse than 0.5 (this row); (3) section 3.4: MuJoCo and Box2D "needed the highest amount of asymmetry at
+# all", i.e. at least the highest best alpha of a DMC task, 0.7 (dog-run). 0.7 is the smallest value that agrees with
+# all three. It is read from the thesis' 1e6-step table and text, not measured here (no sweep of these environments
+# has run in this repository); tune it: sb3-stabq tune-alpha --algo aql --env Ant-v4 --sampler grid ... (README).
 Ant-v4:
   <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  asymmetry: 0.5
+  asymmetry: 0.7
 
+# as Ant-v4 (table 3.1 reports v4)
 Ant-v5:
   <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  asymmetry: 0.5
+  asymmetry: 0.7
 
-# table 3.1: 2550 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy: tune it
+# table 3.1 (1e6 steps, 12 seeds): 247, 340, 859, 2550 at alpha 0.1, 0.2, 0.4, 0.5, the 0.6-0.99 cells
+# garbled in our copy; alpha 0.7 for the reasons given at Ant-v4 (not measured here: tune it)
 Humanoid-v4:
   <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  asymmetry: 0.5
+  asymmetry: 0.7
 
+# as Humanoid-v4 (table 3.1 reports v4)
 Humanoid-v5:
   <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  asymmetry: 0.5
+  asymmetry: 0.7
 
-# table 3.1: 168 at 0.5, the best of the columns 0.1-0.5; the 0.6-0.99 entries are illegible in our copy: tune it
+# table 3.1 (1e6 steps, 12 seeds): -111, -91.4, 124, 168 at alpha 0.1, 0.2, 0.4, 0.5, the 0.6-0.99 cells
+# garbled in our copy; alpha 0.7 for the reasons given at Ant-v4 (not measured here: tune it)
 BipedalWalker-v3:
   <<: *thesis
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
-  asymmetry: 0.5
+  asymmetry: 0.7
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 340 at 0.5, the best column
 dm_control/acrobot-swingup-v0:
