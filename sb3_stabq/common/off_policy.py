@@ -195,11 +195,13 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             return self._gradient_step
         if self._compiled_step is None:
             cuda_graphs = self.device.type == "cuda" and self.compile_update in ("auto", "cuda-graphs")
-            for optimizer in self._optimizers():  # the optimizer state exists before the step is traced
-                if supports_tensor_step(optimizer):
-                    for tensors in self._adam_of(optimizer)[0]:
-                        for tensor in tensors if cuda_graphs else ():
-                            th._dynamo.mark_static_address(tensor)  # stays at its address: no copy per replay
+            for optimizer in self._optimizers():
+                if not supports_tensor_step(optimizer):
+                    continue
+                state, _ = self._adam_of(optimizer)  # the optimizer state exists before the step is traced
+                if cuda_graphs:  # it stays at its address: no copy per graph replay
+                    for tensor in (tensor for tensors in state for tensor in tensors):
+                        th._dynamo.mark_static_address(tensor)
             self._compiled_step = compile_gradient_step(self._gradient_step, cuda_graphs)
         return self._compiled_step
 

@@ -106,20 +106,20 @@ def open_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
     # Optuna >= 4.9: RetryHeartbeatStaleTrialCallback / heartbeat_stale_trial_callback; before: RetryFailed...
     name = "heartbeat_stale_trial_callback" if _retry_class() is not RetryFailedTrialCallback else "failed_trial_callback"
     callbacks: dict[str, Any] = {name: _retry_class()(max_retry=MAX_RETRY)}
-    for attempt in range(10):
+    attempt = 0
+    while True:
         try:
             return RDBStorage(url, heartbeat_interval=heartbeat_s, grace_period=4 * heartbeat_s, **callbacks)
         except Exception as error:  # sqlalchemy's errors for a bad URL, a missing driver, a server that is not there
             # Workers starting together on a fresh database race to create Optuna's tables: the loser finds them made.
             racing = "already exists" in str(error) or "UniqueViolation" in str(error) or "locked" in str(error)
-            if racing and attempt < 9:
-                time.sleep(0.5 + 0.5 * attempt)
-                continue
-            raise TuneAlphaError(
-                f"--storage {url!r} cannot be opened ({type(error).__name__}: {error}). Use sqlite:///PATH.db, a journal "
-                "file PATH.log, or postgresql://USER:PASSWORD@HOST/DB of a running server."
-            ) from error
-    raise AssertionError("unreachable")
+            if not racing or attempt == 9:
+                raise TuneAlphaError(
+                    f"--storage {url!r} cannot be opened ({type(error).__name__}: {error}). Use sqlite:///PATH.db, a "
+                    "journal file PATH.log, or postgresql://USER:PASSWORD@HOST/DB of a running server."
+                ) from error
+            time.sleep(0.5 + 0.5 * attempt)
+            attempt += 1
 
 
 def _iqm(scores: Sequence[float]) -> float:
