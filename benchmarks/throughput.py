@@ -35,10 +35,11 @@ ENV_ID = "HalfCheetah-v4"
 OURS = ("td2gn", "td2gn-eager", "aql", "saclite")
 # (ours, theirs, target ratio or None)
 TARGETS = [
-    ("td2gn", "sb3-td3", 1.0),
+    ("td2gn", "sbx-td3", 1.0),
+    ("td2gn", "sb3-td3", 1.3),
+    ("saclite", "sbx-sac", 1.0),
     ("aql", "sb3-td3", 1.3),
     ("saclite", "sb3-sac", 1.0),
-    ("td2gn", "sbx-td3", None),
     ("td2gn-eager", "sb3-td3", None),
 ]
 # Update-only configurations: name -> (env id, policy kwargs)
@@ -50,10 +51,10 @@ UPDATE_CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
 UPDATE_MODES = ("eager", "compiled", "compiled-bf16")
 
 
-def _subprocess(*arguments: str, extra_env: dict[str, str] | None = None) -> dict[str, Any]:
-    """Run this script with ``arguments`` in a fresh one-thread process; its last stdout line is JSON."""
+def _subprocess(*arguments: str, extra_env: dict[str, str] | None = None, script: str = __file__) -> dict[str, Any]:
+    """Run ``script`` (this one) with ``arguments`` in a fresh one-thread process; its last stdout line is JSON."""
     env = {**os.environ, **ONE_THREAD, **(extra_env or {})}
-    result = subprocess.run([sys.executable, __file__, *arguments], env=env, capture_output=True, text=True, check=False)
+    result = subprocess.run([sys.executable, script, *arguments], env=env, capture_output=True, text=True, check=False)
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(arguments)} failed:\n{result.stderr[-3000:]}")
     return json.loads(result.stdout.strip().splitlines()[-1])
@@ -111,7 +112,7 @@ def measure_update(config: str, mode: str, updates: int) -> dict[str, float]:
     env_id, policy_kwargs = UPDATE_CONFIGS[config]
     model = _warm_model("td2gn", env_id, policy_kwargs, compile_update=mode != "eager")
     if mode == "compiled-bf16":
-        model._compiled_step = compile_gradient_step(_bf16(model._gradient_step), cuda_graphs=False)
+        model._compiled_step = compile_gradient_step(_bf16(model._gradient_step), cuda_graphs=False, cpp_wrapper=True)
     model.train(gradient_steps=3, batch_size=256)  # compile / warm up
     start = time.perf_counter()
     model.train(gradient_steps=updates, batch_size=256)

@@ -130,7 +130,7 @@ def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
 
     from sb3_stabq.common import off_policy
 
-    def broken(step, cuda_graphs):
+    def broken(step, cuda_graphs, cpp_wrapper):
         def run(*args):
             raise BackendCompilerFailed(
                 lambda *a: None, ImportError("/tmp/torchinductor_x/ab/c.main.so: file too short"), None

@@ -21,11 +21,12 @@ from typing import Any, Literal, TypeVar
 import torch as th
 
 CompileUpdate = bool | Literal["auto", "cuda-graphs"]
-# "auto" compiles when a learn() call trains at least this many steps (after learning_starts): compiling costs
-# 17-27 s the first time here (6-7 s from the cache) and saves about 5 ms per TD2GN step (12.3 -> 7.4 ms,
-# benchmarks/results/throughput.md), so a run of 50k training steps gains minutes, while tests and the demo (at
-# most 15k steps) are not slowed down.
-AUTO_COMPILE_MIN_STEPS = 50_000
+# "auto" compiles when a learn() call trains at least this many steps (after learning_starts). Measured here
+# (benchmarks/results/update_levers.md, throughput.md): compiling costs about 21 s with an empty Inductor cache and
+# 3-6 s from the cache, and saves about 3.5 ms per TD2GN step (eager 11.0 -> compiled 7.3-7.6 ms), so it pays for
+# itself after about 6k steps cold and 1-2k warm; 20k keeps a margin of 3x, while the demo (15k steps, 14k training)
+# and the tests stay eager.
+AUTO_COMPILE_MIN_STEPS = 20_000
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -53,15 +54,19 @@ def check_compile_update(compile_update: Any, device: th.device) -> None:
         )
 
 
-def compile_gradient_step(step: F, cuda_graphs: bool) -> F:
+def compile_gradient_step(step: F, cuda_graphs: bool, cpp_wrapper: bool = False) -> F:
     """
     ``step`` compiled with ``torch.compile`` (see the module docstring), with CUDA-graph capture if
     ``cuda_graphs``: then the replayed graph reads its inputs from static buffers and its outputs are copied
-    before the next replay overwrites them.
+    before the next replay overwrites them. ``cpp_wrapper``: the code that calls the graph's kernels is C++
+    instead of Python (for a CPU model: 4-7% faster per update and no slower to compile, measured by
+    ``benchmarks/update_levers.py``).
     """
     options: dict[str, Any] = {"fallback_random": True}
     if cuda_graphs:
         options["triton.cudagraphs"] = True
+    if cpp_wrapper:
+        options["cpp_wrapper"] = True
     compiled = th.compile(step, dynamic=False, options=options)
     # PyTorch before 2.13 has no trace_autograd_ops: the graph then breaks at each torch.autograd.grad.
     settings = {"trace_autograd_ops": True} if hasattr(th._dynamo.config, "trace_autograd_ops") else {}

@@ -14,6 +14,8 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
+from sb3_stabq.common import native
+
 NormType = Literal["group", "layer"] | None
 NORM_TYPES = ("group", "layer", None)
 HIDDEN_GAIN = math.sqrt(2.0)
@@ -57,7 +59,10 @@ class FeatureGroupNorm(nn.Module):
 
     ``torch.nn.GroupNorm`` normalizes dimension 1, which is the batch dimension of the critic
     ensemble's ``(n_critics, batch, width)`` activations; this layer normalizes the features instead.
-    ``n_groups=1`` is LayerNorm.
+    ``n_groups=1`` is LayerNorm. In the eager update, groups of 16 features over a multiple of 256 (the thesis'
+    width-256 critic) run the native kernel of :mod:`sb3_stabq.common.native` on float32 CPU tensors where it is
+    available; everything else, and the compiled update, runs ``F.layer_norm`` over the groups. Both compute the same
+    formula.
 
     :param width: number of features
     :param n_groups: number of groups the features are split into; ``None`` for the rule of :func:`group_count`
@@ -67,8 +72,11 @@ class FeatureGroupNorm(nn.Module):
         super().__init__()
         self.width = width
         self.n_groups = group_count(width, n_groups)
+        self.native = native.applies(width, self.n_groups)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
+        if self.native and native.runs_here(x):
+            return native.group_norm16(x, NORM_EPS)
         grouped = x.unflatten(-1, (self.n_groups, self.width // self.n_groups))
         return F.layer_norm(grouped, grouped.shape[-1:], eps=NORM_EPS).flatten(-2)
 

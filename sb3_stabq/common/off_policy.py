@@ -106,7 +106,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         ``"skip"`` skips that update and counts it in ``train/skipped_updates``. Either way no parameter is
         updated with a non-finite loss.
     :param compile_update: ``"auto"`` (default) compiles the gradient step with ``torch.compile`` for a
-        ``learn()`` call of at least 50k training steps (a CUDA model is also captured in a CUDA graph) and runs
+        ``learn()`` call of at least 20k training steps (a CUDA model is also captured in a CUDA graph) and runs
         it eagerly otherwise; ``True`` always compiles, ``False`` never, ``"cuda-graphs"`` compiles and captures
         (CUDA only). Both paths compute the same update.
     :param kwargs: the arguments of SB3's ``OffPolicyAlgorithm``
@@ -202,7 +202,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
                 if cuda_graphs:  # it stays at its address: no copy per graph replay
                     for tensor in (tensor for tensors in state for tensor in tensors):
                         th._dynamo.mark_static_address(tensor)
-            self._compiled_step = compile_gradient_step(self._gradient_step, cuda_graphs)
+            cpp_wrapper = self.device.type == "cpu"
+            self._compiled_step = compile_gradient_step(self._gradient_step, cuda_graphs, cpp_wrapper)
         return self._compiled_step
 
     def _adam_of(self, optimizer: th.optim.Optimizer) -> tuple[TensorState, dict[str, Any]]:

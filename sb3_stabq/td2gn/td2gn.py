@@ -63,7 +63,7 @@ class TD2GN(EnsembleCriticAlgorithm):
     :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
     :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
-        ``learn()`` call of at least 50k training steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
+        ``learn()`` call of at least 20k training steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
     :param stats_window_size: episodes averaged for rollout logging
     :param tensorboard_log: tensorboard log folder
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``n_critics``, ``critic_norm``,

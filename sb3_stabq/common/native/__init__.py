@@ -1,0 +1,102 @@
+"""A native GroupNorm kernel for the thesis' critic layer (width 256, 16 groups of 16 features) on AVX-512 CPUs.
+
+``group_norm16.cpp`` computes the forward and backward of GroupNorm without affine (its header gives the formulas)
+and registers them as the operators ``sb3_stabq::group_norm16`` and ``sb3_stabq::group_norm16_backward``. This
+module builds it once with ``torch.utils.cpp_extension`` (cached in ``TORCH_EXTENSIONS_DIR``, by default
+``~/.cache/torch_extensions``; about 30 s the first time, milliseconds after), and registers its gradient and its
+output shapes for ``torch.compile``. The eager update calls it; the compiled update keeps Inductor's own fused
+GroupNorm, which measured faster inside the graph (see ``IN_COMPILED_UPDATE``).
+
+Where it cannot be used (no C++ compiler or ninja, a CPU without AVX-512, ``SB3_STABQ_NATIVE=0``, another dtype or
+device), ``FeatureGroupNorm`` computes the same formula with ``F.layer_norm``.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import platform
+import shutil
+import warnings
+from pathlib import Path
+from typing import Any
+
+import torch as th
+
+GROUP_SIZE = 16  # features per group
+BLOCK = 256  # features per kernel block: 16 groups of 16
+SOURCE = Path(__file__).with_name("group_norm16.cpp")
+# Whether the compiled update calls the kernel too. It does not: Inductor's own fused GroupNorm kernels were faster
+# inside the compiled graph (benchmarks/update_levers.py), while the kernel speeds up the eager update.
+IN_COMPILED_UPDATE = False
+
+
+def _cpu_has_avx512() -> bool:
+    try:
+        flags = (line for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags"))
+        return any(" avx512f" in line for line in flags)
+    except OSError:
+        return False
+
+
+@functools.cache
+def available() -> bool:
+    """Whether the kernel is built and loaded here (built at the first call; a failed build warns once)."""
+    if os.environ.get("SB3_STABQ_NATIVE", "1") == "0" or platform.machine() != "x86_64" or not _cpu_has_avx512():
+        return False
+    from torch.utils.cpp_extension import load
+
+    if shutil.which("ninja") is None:  # the ninja wheel's binary, where the environment's bin folder is not on PATH
+        try:
+            import ninja
+
+            os.environ["PATH"] = ninja.BIN_DIR + os.pathsep + os.environ.get("PATH", "")
+        except ImportError:
+            pass
+    try:
+        load("sb3_stabq_group_norm16", [str(SOURCE)], extra_cflags=["-O3", "-mavx512f"], is_python_module=False)
+    except Exception as error:  # no compiler, no ninja, a failed build: the torch formulation is exact
+        warnings.warn(
+            f"sb3_stabq: the native GroupNorm kernel could not be built ({type(error).__name__}: {str(error)[-500:]}); "
+            "GroupNorm runs through torch instead (the same numbers, slower). SB3_STABQ_NATIVE=0 skips the attempt.",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        return False
+    th.library.register_fake("sb3_stabq::group_norm16", _fake_forward)
+    th.library.register_fake("sb3_stabq::group_norm16_backward", _fake_backward)
+    th.library.register_autograd("sb3_stabq::group_norm16", _backward, setup_context=_save_outputs)
+    return True
+
+
+def applies(width: int, n_groups: int) -> bool:
+    """Whether a GroupNorm over ``width`` features in ``n_groups`` groups can run the kernel here."""
+    return width % BLOCK == 0 and width == GROUP_SIZE * n_groups and available()
+
+
+def runs_here(x: th.Tensor) -> bool:
+    """Whether ``x`` (the input of a GroupNorm that :func:`applies`) goes through the kernel: float32 on the CPU, and
+    an eager computation unless ``IN_COMPILED_UPDATE``."""
+    return x.dtype == th.float32 and x.device.type == "cpu" and (IN_COMPILED_UPDATE or not th.compiler.is_compiling())
+
+
+def group_norm16(x: th.Tensor, eps: float) -> th.Tensor:
+    """GroupNorm without affine over the last dimension of a float32 CPU tensor, in groups of 16 features."""
+    return th.ops.sb3_stabq.group_norm16(x, eps)[0]
+
+
+def _fake_forward(x: th.Tensor, eps: float) -> tuple[th.Tensor, th.Tensor]:
+    return th.empty_like(x, memory_format=th.contiguous_format), x.new_empty((*x.shape[:-1], x.shape[-1] // GROUP_SIZE))
+
+
+def _fake_backward(grad: th.Tensor, y: th.Tensor, rstd: th.Tensor) -> th.Tensor:
+    return th.empty_like(y)
+
+
+def _save_outputs(ctx: Any, inputs: tuple, output: tuple[th.Tensor, th.Tensor]) -> None:
+    ctx.save_for_backward(*output)
+
+
+def _backward(ctx: Any, grad_y: th.Tensor, grad_rstd: th.Tensor | None) -> tuple[th.Tensor, None]:
+    y, rstd = ctx.saved_tensors
+    return th.ops.sb3_stabq.group_norm16_backward(grad_y, y, rstd), None
