@@ -1,0 +1,243 @@
+"""A training run that survives interruption: :class:`ResumableTraining` checkpoints it and continues it.
+
+Every ``checkpoint_freq`` steps (at the next end of an episode), and on SIGTERM / SIGINT / SIGUSR1 (after the step in
+progress and its gradient steps), the callback writes a checkpoint (``sb3_stabq.common.checkpoint``) of everything an
+uninterrupted run would still have: the model with its optimizers and counters, the replay buffer (only the rows
+added since the previous checkpoint), the random states (torch, numpy, ``random``, the action space, every training
+and evaluation environment), the state of the other callbacks of the ``learn()`` call (an ``EvalCallback``'s
+evaluations so far and best score), and VecNormalize's statistics. Starting the same ``learn()`` again with the same
+callback continues from the newest intact checkpoint. After a signal it exits with :data:`RESUMABLE_EXIT`
+("interrupted, resumable").
+
+What cannot be restored: the physics state of an environment in the middle of an episode. Periodic checkpoints are
+therefore taken at the end of an episode, where the environments' random states before their reset are enough to
+redraw the same next episode, and a resumed run is then the uninterrupted one, number for number. A checkpoint taken
+on a signal is mid-episode: the run continues with a new episode, and from there it differs from an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import pickle
+import random
+import signal
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+from stable_baselines3.common.save_util import load_from_zip_file
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_stabq.common.checkpoint import Checkpoint, CheckpointStore
+
+RESUMABLE_EXIT = 75  # EX_TEMPFAIL: the run stopped on a signal after writing a checkpoint; run it again to continue
+SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1)
+# Attributes of the model that its zip holds and a resumed run needs (the policy and optimizers load separately).
+MODEL_STATE = (
+    "num_timesteps",
+    "_n_updates",
+    "_episode_num",
+    "ep_info_buffer",
+    "ep_success_buffer",
+    "action_noise",
+    "skipped_updates",
+)
+EVAL_STATE = (
+    "evaluations_results",
+    "evaluations_timesteps",
+    "evaluations_length",
+    "evaluations_successes",
+    "best_mean_reward",
+    "last_mean_reward",
+)
+
+
+def _callbacks(callback: BaseCallback | None) -> Iterator[BaseCallback]:
+    """``callback`` and every callback inside it (lists, and an EvalCallback's ``callback_on_new_best``)."""
+    if callback is None:
+        return
+    yield callback
+    if isinstance(callback, CallbackList):
+        for child in callback.callbacks:
+            yield from _callbacks(child)
+    for name in ("callback", "callback_on_new_best"):
+        inner = getattr(callback, name, None)
+        if isinstance(inner, BaseCallback):
+            yield from _callbacks(inner)
+
+
+def _env_random_states(env: VecEnv) -> list[dict[str, Any]]:
+    return [generator.bit_generator.state for generator in env.get_attr("np_random")]
+
+
+def _set_env_random_states(env: VecEnv, states: list[dict[str, Any]]) -> None:
+    """Set each environment's ``np_random``; a seed still pending for its next reset (``VecEnv.seed``) is dropped, or
+    that reset would reseed it."""
+    env.unwrapped._reset_seeds()
+    for index, state in enumerate(states):
+        generator = np.random.Generator(getattr(np.random, state["bit_generator"])())
+        generator.bit_generator.state = state
+        env.set_attr("np_random", generator, indices=[index])
+
+
+class ResumableTraining(BaseCallback):
+    """
+    Checkpoint a ``learn()`` call and continue it after an interruption (see the module docstring).
+
+    :param save_path: the folder of this run's checkpoints (one folder per run)
+    :param checkpoint_freq: environment steps between checkpoints (taken at the next end of an episode); 0: only on
+        a signal
+    :param keep: intact checkpoints kept (older ones are deleted)
+    :param exit_on_signal: after the checkpoint of a signal, exit the process with :data:`RESUMABLE_EXIT` (otherwise
+        stop ``learn()``)
+    :param verbose: 1 logs each checkpoint and the resumption
+    """
+
+    def __init__(
+        self,
+        save_path: str | Path,
+        checkpoint_freq: int = 50_000,
+        keep: int = 2,
+        exit_on_signal: bool = True,
+        verbose: int = 1,
+    ) -> None:
+        super().__init__(verbose)
+        if checkpoint_freq < 0:
+            raise ValueError(f"checkpoint_freq={checkpoint_freq}: use a number of steps, or 0 for checkpoints on signals only")
+        self.store = CheckpointStore(save_path, keep)
+        self.checkpoint_freq = checkpoint_freq
+        self.exit_on_signal = exit_on_signal
+        self.resumed_from: int | None = None
+        self._signal: int | None = None
+        self._stop = False
+        self._previous_handlers: dict[int, Any] = {}
+        self._last_checkpoint = 0
+        self._env_states_before_step: list[dict[str, Any]] = []
+
+    # ------------------------------------------------------------------------------------------------- the hooks
+    def _on_training_start(self) -> None:
+        self._others = [c for c in _callbacks(self.locals.get("callback")) if c is not self]
+        checkpoint = self.store.latest()
+        if checkpoint is not None:
+            self._restore(checkpoint)
+        self._env_states_before_step = _env_random_states(self.training_env)
+        for number in SIGNALS:
+            self._previous_handlers[number] = signal.signal(number, self._on_signal)
+
+    def _on_signal(self, number: int, frame: Any) -> None:
+        self._signal = number
+
+    def _on_rollout_start(self) -> None:
+        """Between two steps, after the previous step's transition is stored and its gradient steps are done: the
+        point from which a resumed run continues exactly."""
+        if self._signal is not None:
+            self._save(_env_random_states(self.training_env))
+            if self.verbose:
+                print(f"Stopped by signal {self._signal} at step {self.num_timesteps}; checkpoint written", flush=True)
+            if self.exit_on_signal:
+                sys.exit(RESUMABLE_EXIT)
+            self._stop = True
+        elif self._checkpoint_due() and bool(np.all(self.model._last_episode_starts)):
+            # the environments were reset within the last step: their random states before it redraw the same
+            # episodes (an environment's step draws no random numbers, its reset does)
+            self._save(self._env_states_before_step, at_episode_end=True)
+        self._env_states_before_step = _env_random_states(self.training_env)
+
+    def _checkpoint_due(self) -> bool:
+        return bool(self.checkpoint_freq) and self.model.num_timesteps - self._last_checkpoint >= self.checkpoint_freq
+
+    def _on_step(self) -> bool:
+        return not self._stop
+
+    def _on_training_end(self) -> None:
+        for number, handler in self._previous_handlers.items():
+            signal.signal(number, handler)
+        self._previous_handlers.clear()
+
+    # ------------------------------------------------------------------------------------------ save and restore
+    def _buffer_rows(self) -> int:
+        return self.model.num_timesteps // self.training_env.num_envs
+
+    def _save(self, env_states: list[dict[str, Any]], at_episode_end: bool = False) -> None:
+        model = self.model
+        state = {
+            "random": {
+                "torch": th.get_rng_state(),
+                "numpy": np.random.get_state(),
+                "python": random.getstate(),
+                "action_space": model.action_space.np_random.bit_generator.state,
+                "envs": env_states,
+            },
+            "at_episode_end": at_episode_end,
+            "callbacks": [self._callback_state(c) for c in self._others],
+            "vec_normalize": model.get_vec_normalize_env(),
+        }
+
+        def write(folder: Path) -> None:
+            model.save(folder / "model.zip")
+            with open(folder / "state.pkl", "wb") as file:
+                pickle.dump(state, file)
+
+        buffer = getattr(model, "replay_buffer", None)
+        self.store.save(model.num_timesteps, write, buffer, self._buffer_rows() if buffer is not None else 0)
+        self._last_checkpoint = model.num_timesteps
+        if self.verbose:
+            print(f"Checkpoint at step {model.num_timesteps} written to {self.store.root}", flush=True)
+
+    @staticmethod
+    def _callback_state(callback: BaseCallback) -> dict[str, Any]:
+        state: dict[str, Any] = {"n_calls": callback.n_calls, "num_timesteps": callback.num_timesteps}
+        if isinstance(callback, EvalCallback):
+            state.update({name: getattr(callback, name) for name in EVAL_STATE})
+            state["eval_env_random"] = _env_random_states(callback.eval_env)
+        return state
+
+    def _restore(self, checkpoint: Checkpoint) -> None:
+        model = self.model
+        model.set_parameters(str(checkpoint.path / "model.zip"), exact_match=True, device=model.device)
+        data, _, _ = load_from_zip_file(checkpoint.path / "model.zip", device=model.device)
+        for name in MODEL_STATE:
+            if data is not None and name in data:
+                setattr(model, name, data[name])
+        with open(checkpoint.path / "state.pkl", "rb") as file:
+            state = pickle.load(file)
+        buffer = getattr(model, "replay_buffer", None)
+        if buffer is not None:
+            checkpoint.restore_buffer(buffer)
+        saved_normalize, normalize = state["vec_normalize"], model.get_vec_normalize_env()
+        if saved_normalize is not None and normalize is not None:
+            normalize.obs_rms, normalize.ret_rms, normalize.returns = (
+                saved_normalize.obs_rms,
+                saved_normalize.ret_rms,
+                saved_normalize.returns,
+            )
+        if len(state["callbacks"]) != len(self._others):
+            raise ValueError(
+                f"the checkpoint in {checkpoint.path} holds {len(state['callbacks'])} other callbacks, this run has "
+                f"{len(self._others)}: resume with the callbacks of the interrupted run"
+            )
+        for callback, saved in zip(self._others, state["callbacks"], strict=True):
+            callback.n_calls, callback.num_timesteps = saved["n_calls"], saved["num_timesteps"]
+            if isinstance(callback, EvalCallback):
+                for name in EVAL_STATE:
+                    setattr(callback, name, saved[name])
+                _set_env_random_states(callback.eval_env, saved["eval_env_random"])
+        random_state = state["random"]
+        _set_env_random_states(self.training_env, random_state["envs"])
+        # a new episode from the saved random states: the same one as uninterrupted after an episode's end
+        model._last_obs = self.training_env.reset()  # type: ignore[assignment]
+        model._last_episode_starts = np.ones((self.training_env.num_envs,), dtype=bool)
+        if normalize is not None:
+            model._last_original_obs = normalize.get_original_obs()
+        model.action_space.np_random.bit_generator.state = random_state["action_space"]
+        th.set_rng_state(random_state["torch"])
+        np.random.set_state(random_state["numpy"])
+        random.setstate(random_state["python"])
+        self.n_calls = self.num_timesteps = model.num_timesteps
+        self._last_checkpoint = model.num_timesteps
+        self.resumed_from = model.num_timesteps
+        if self.verbose:
+            print(f"Resumed from step {model.num_timesteps} (checkpoint {checkpoint.path})", flush=True)
