@@ -112,14 +112,16 @@ class CheckpointStore:
                 found.append((int(suffix), path))
         return sorted(found, reverse=True)
 
-    def _check(self, step: int, path: Path) -> Checkpoint:
-        """The checkpoint in ``path`` if its manifest and every file it lists are intact; ``ValueError`` otherwise."""
+    def _check(self, step: int, path: Path, chunks: bool = True) -> Checkpoint:
+        """The checkpoint in ``path`` if its manifest and every file it lists are intact (the buffer chunks too, if
+        ``chunks``); ``ValueError`` otherwise."""
         try:
             manifest = json.loads((path / MANIFEST).read_text())
         except (OSError, json.JSONDecodeError) as error:
             raise ValueError(f"its manifest cannot be read ({error})") from None
         listed = [(path / name, digest) for name, digest in manifest["files"].items()]
-        listed += [(self.root / "buffer" / c["file"], c["sha256"]) for c in manifest["buffer_chunks"]]
+        if chunks:
+            listed += [(self.root / "buffer" / c["file"], c["sha256"]) for c in manifest["buffer_chunks"]]
         for file, digest in listed:
             if not file.is_file():
                 raise ValueError(f"{file} is missing")
@@ -127,11 +129,15 @@ class CheckpointStore:
                 raise ValueError(f"{file} does not match its checksum")
         return Checkpoint(path, step, manifest)
 
-    def intact(self) -> Iterator[Checkpoint]:
-        """The intact checkpoints, newest first; each damaged one is reported with a warning and skipped."""
+    def intact(self, chunks: bool = True) -> Iterator[Checkpoint]:
+        """The intact checkpoints, newest first; each damaged one is reported with a warning and skipped.
+
+        :param chunks: also check the buffer chunks (reading the whole buffer); ``save`` skips that for the checkpoint
+            it appends to, and a damaged chunk is then found when a run resumes
+        """
         for step, path in self._folders():
             try:
-                yield self._check(step, path)
+                yield self._check(step, path, chunks)
             except ValueError as damage:
                 warnings.warn(f"checkpoint {path} is damaged ({damage}); using an older one", RuntimeWarning, stacklevel=2)
 
@@ -163,7 +169,7 @@ class CheckpointStore:
         :param buffer_rows: rows added to the buffer so far (one per ``add()`` call, of ``n_envs`` transitions)
         :param extra: JSON values stored in the manifest
         """
-        previous = next(self.intact(), None)
+        previous = next(self.intact(chunks=False), None)
         final = self.root / f"step_{step}"
         partial = self.root / f"step_{step}.partial"
         shutil.rmtree(partial, ignore_errors=True)
@@ -206,7 +212,7 @@ class CheckpointStore:
         for _, path in self._folders():
             if kept < self.keep:
                 try:
-                    listed |= {c["file"] for c in self._check(0, path).manifest["buffer_chunks"]}
+                    listed |= {c["file"] for c in self._check(0, path, chunks=False).manifest["buffer_chunks"]}
                     kept += 1
                     continue
                 except ValueError:
