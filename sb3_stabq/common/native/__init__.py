@@ -5,7 +5,7 @@ and registers them as the operators ``sb3_stabq::group_norm16`` and ``sb3_stabq:
 module builds it once with ``torch.utils.cpp_extension`` (cached in ``TORCH_EXTENSIONS_DIR``, by default
 ``~/.cache/torch_extensions``; about 30 s the first time, milliseconds after), and registers its gradient and its
 output shapes for ``torch.compile``. The eager update calls it; the compiled update keeps Inductor's own fused
-GroupNorm, which measured faster inside the graph (see ``IN_COMPILED_UPDATE``).
+GroupNorm, which was as fast inside the graph (see ``IN_COMPILED_UPDATE``).
 
 Where it cannot be used (no C++ compiler or ninja, a CPU without AVX-512, ``SB3_STABQ_NATIVE=0``, another dtype or
 device), ``FeatureGroupNorm`` computes the same formula with ``F.layer_norm``.
@@ -26,8 +26,9 @@ import torch as th
 GROUP_SIZE = 16  # features per group
 BLOCK = 256  # features per kernel block: 16 groups of 16
 SOURCE = Path(__file__).with_name("group_norm16.cpp")
-# Whether the compiled update calls the kernel too. It does not: Inductor's own fused GroupNorm kernels were faster
-# inside the compiled graph (benchmarks/update_levers.py), while the kernel speeds up the eager update.
+# Whether the compiled update calls the kernel too. It does not: with it, the compiled update was no faster (1.003x
+# the time, benchmarks/results/update_levers.md; Inductor fuses less around an opaque call), while the eager update
+# is 12% faster with it.
 IN_COMPILED_UPDATE = False
 
 
