@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from contenders import machine
+from contenders import machine, write_report
 
 from sb3_stabq.common.checkpoint import CheckpointStore
 
@@ -86,10 +86,7 @@ def main() -> None:
         f"Resuming (find and check the newest checkpoint with every chunk's checksum, rebuild the buffer):"
         f" {resume_seconds:.1f} s.",
     ]
-    report = "\n".join(lines) + "\n"
-    print(report)
-    if args.output:
-        args.output.write_text(report)
+    write_report(lines, args.output)
 
 
 if __name__ == "__main__":

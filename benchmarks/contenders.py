@@ -86,6 +86,15 @@ def make_model(
     raise ValueError(f"Unknown contender {name!r}: use one of {[*OURS, *SB3, *SBX]}.")
 
 
+def write_report(lines: list[str], output: Path | None) -> None:
+    """Print a benchmark's markdown report and write it to ``output`` (if given)."""
+    report = "\n".join(lines) + "\n"
+    print(report)
+    if output:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(report)
+
+
 def machine() -> str:
     """CPU model, core count and library versions of this machine, for the reports."""
     import torch

@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from contenders import ONE_THREAD, SB3, SBX, machine, make_model
+from contenders import ONE_THREAD, SB3, SBX, machine, make_model, write_report
 
 ENV_ID = "HalfCheetah-v4"
 OURS = ("td2gn", "td2gn-eager", "aql", "saclite")
@@ -307,11 +307,7 @@ def main() -> None:
         _subprocess("--profile")["table"],
         "```",
     ]
-    report = "\n".join(lines) + "\n"
-    print(report)
-    if args.output:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(report)
+    write_report(lines, args.output)
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import torch as th
-from contenders import machine
+from contenders import machine, write_report
 from throughput import ENV_ID, _subprocess, _warm_model
 
 LEVERS = ("native-eager", "native-compiled", "cpp-wrapper", "bf16-critic")
@@ -47,12 +47,12 @@ def _bf16_forward(self: Any, x: th.Tensor) -> th.Tensor:
 _fp32_forward: Any = None
 
 
-def _set_native(model: Any, on: bool) -> None:
+def _without_native(model: Any) -> None:
     from sb3_stabq.common.layers import FeatureGroupNorm
 
     for module in model.policy.modules():
         if isinstance(module, FeatureGroupNorm):
-            module.native = on and module.native
+            module.native = False
 
 
 def measure_pair(lever: str, algo: str, rounds: int, updates: int) -> dict[str, Any]:
@@ -64,7 +64,7 @@ def measure_pair(lever: str, algo: str, rounds: int, updates: int) -> dict[str, 
     a, b = (_warm_model(algo, ENV_ID, {}, compile_update=compiled) for _ in range(2))
     in_compiled = {id(a): False, id(b): lever == "native-compiled"}
     if lever.startswith("native"):
-        _set_native(a, False)
+        _without_native(a)
     if lever == "bf16-critic":
         from sb3_stabq.common.ensemble import EnsembleLinear
 
@@ -87,13 +87,7 @@ def measure_pair(lever: str, algo: str, rounds: int, updates: int) -> dict[str, 
                 times[id(model)].append(1e3 * (time.perf_counter() - start) / updates)
     native.IN_COMPILED_UPDATE = False
     without, with_lever = (statistics.median(times[id(m)]) for m in (a, b))
-    return {"without_ms": without, "with_ms": with_lever, "kernel_in_use": any(_natives(b))}
-
-
-def _natives(model: Any) -> list[bool]:
-    from sb3_stabq.common.layers import FeatureGroupNorm
-
-    return [m.native for m in model.policy.modules() if isinstance(m, FeatureGroupNorm)]
+    return {"without_ms": without, "with_ms": with_lever}
 
 
 def measure_collection(name: str, steps: int = 3000, samples: int = 500) -> dict[str, float]:
@@ -191,10 +185,7 @@ def main() -> None:
                 for _ in range(2)
             )
         lines.append(f"| {switch} | {cold:.1f} | {warm:.1f} |")
-    report = "\n".join(lines) + "\n"
-    print(report)
-    if args.output:
-        args.output.write_text(report)
+    write_report(lines, args.output)
 
 
 if __name__ == "__main__":

@@ -158,7 +158,6 @@ class CheckpointStore:
         write: Callable[[Path], None],
         buffer: ReplayBuffer | None = None,
         buffer_rows: int = 0,
-        extra: dict[str, Any] | None = None,
     ) -> Checkpoint:
         """
         Write the checkpoint of ``step``: ``write(folder)`` puts its files into a new folder; then the buffer rows
@@ -167,7 +166,6 @@ class CheckpointStore:
 
         :param buffer: the replay buffer, or ``None``
         :param buffer_rows: rows added to the buffer so far (one per ``add()`` call, of ``n_envs`` transitions)
-        :param extra: JSON values stored in the manifest
         """
         previous = next(self.intact(chunks=False), None)
         final = self.root / f"step_{step}"
@@ -177,7 +175,7 @@ class CheckpointStore:
         write(partial)
         files = {p.name: _sha256(p) for p in sorted(partial.iterdir()) if p.is_file()}
         chunks = self._append_buffer(buffer, previous, buffer_rows) if buffer is not None else []
-        manifest = {"step": step, "files": files, "buffer_rows": buffer_rows, "buffer_chunks": chunks, **(extra or {})}
+        manifest = {"step": step, "files": files, "buffer_rows": buffer_rows, "buffer_chunks": chunks}
         (partial / MANIFEST).write_text(json.dumps(manifest, indent=1))
         if final.exists():  # the same step again (a run stopped right after a checkpoint): replace it
             shutil.rmtree(final)

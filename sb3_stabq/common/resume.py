@@ -123,7 +123,6 @@ class ResumableTraining(BaseCallback):
         checkpoint = self.store.latest()
         if checkpoint is not None:
             self._restore(checkpoint)
-        self._env_states_before_step = _env_random_states(self.training_env)
         for number in SIGNALS:
             self._previous_handlers[number] = signal.signal(number, self._on_signal)
 
@@ -143,11 +142,14 @@ class ResumableTraining(BaseCallback):
         elif self._checkpoint_due() and bool(np.all(self.model._last_episode_starts)):
             # the environments were reset within the last step: their random states before it redraw the same
             # episodes (an environment's step draws no random numbers, its reset does)
-            self._save(self._env_states_before_step, at_episode_end=True)
-        self._env_states_before_step = _env_random_states(self.training_env)
+            self._save(self._env_states_before_step)
+        if self._checkpoint_due(steps_ahead=self.training_env.num_envs):  # only then can the next step's states be needed
+            self._env_states_before_step = _env_random_states(self.training_env)
 
-    def _checkpoint_due(self) -> bool:
-        return bool(self.checkpoint_freq) and self.model.num_timesteps - self._last_checkpoint >= self.checkpoint_freq
+    def _checkpoint_due(self, steps_ahead: int = 0) -> bool:
+        """Whether a periodic checkpoint is due now (or after ``steps_ahead`` more environment steps)."""
+        since = self.model.num_timesteps + steps_ahead - self._last_checkpoint
+        return bool(self.checkpoint_freq) and since >= self.checkpoint_freq
 
     def _on_step(self) -> bool:
         return not self._stop
@@ -161,7 +163,7 @@ class ResumableTraining(BaseCallback):
     def _buffer_rows(self) -> int:
         return self.model.num_timesteps // self.training_env.num_envs
 
-    def _save(self, env_states: list[dict[str, Any]], at_episode_end: bool = False) -> None:
+    def _save(self, env_states: list[dict[str, Any]]) -> None:
         model = self.model
         state = {
             "random": {
@@ -171,7 +173,6 @@ class ResumableTraining(BaseCallback):
                 "action_space": model.action_space.np_random.bit_generator.state,
                 "envs": env_states,
             },
-            "at_episode_end": at_episode_end,
             "callbacks": [self._callback_state(c) for c in self._others],
             "vec_normalize": model.get_vec_normalize_env(),
         }
