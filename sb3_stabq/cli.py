@@ -9,6 +9,7 @@ asymmetry alone, several seeds per trial (``sb3_stabq.zoo.tune_alpha``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -42,17 +43,29 @@ def demo(algo: str, env_id: str, timesteps: int, seed: int, learning_starts: int
     return float(mean_return)  # type: ignore[arg-type]
 
 
-def bench(suite_path: str, results: str | None, jobs: int, shard_text: str | None, dry_run: bool, report: bool) -> int:
-    """Run a suite (or one shard of it); write the report once every run of the suite is finished."""
+def bench(
+    suite_path: str,
+    results: str | None,
+    jobs: int,
+    shard_text: str | None,
+    dry_run: bool,
+    report: bool,
+    checkpoint_freq: int | None = None,
+) -> int:
+    """Run a suite (or one shard of it); write the report once every run of the suite is finished. Exit status: 0
+    every run of the shard finished, 1 some failed, :data:`RESUMABLE_EXIT` interrupted (the same command resumes)."""
     from sb3_stabq.bench.aggregate import write_report
     from sb3_stabq.bench.runner import is_done, run_suite, train_command
-    from sb3_stabq.bench.suite import load_suite, parse_shard, shard, shard_from_environment
+    from sb3_stabq.bench.suite import load_suite, parse_checkpoint_freq, parse_shard, shard, shard_from_environment
+    from sb3_stabq.common.resume import RESUMABLE_EXIT
     from sb3_stabq.zoo import register
 
     register()
     import rl_zoo3.utils
 
     suite = load_suite(suite_path, known_algos=set(rl_zoo3.utils.ALGOS))
+    if checkpoint_freq is not None:
+        suite = dataclasses.replace(suite, checkpoint_freq=parse_checkpoint_freq(checkpoint_freq, "--checkpoint-freq"))
     folder = results or f"results/{suite.name}"
     runs = shard(suite.runs(), *parse_shard(shard_text or shard_from_environment()))
     if dry_run:
@@ -60,12 +73,17 @@ def bench(suite_path: str, results: str | None, jobs: int, shard_text: str | Non
             state = "done" if is_done(run, folder) else "todo"
             print(f"{state}  {run.key}: {' '.join(train_command(run, suite, folder))}")
         return 0
-    failed = run_suite(suite, folder, runs, jobs, argv=sys.argv)
+    try:
+        counts = run_suite(suite, folder, runs, jobs, argv=sys.argv)
+    except KeyboardInterrupt:
+        return RESUMABLE_EXIT
     if report and all(is_done(run, folder) for run in suite.runs()):
         print(f"report: {write_report(folder)}")
     elif report:
         print(f"report not written: runs of {suite.name} are still missing (other shards?); `sb3-stabq report {folder}` later")
-    return 1 if failed else 0
+    if counts.get("failed"):
+        return 1
+    return RESUMABLE_EXIT if counts.get("interrupted") else 0
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -86,6 +104,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--shard",
         default=None,
         help="i/N: run every N-th run starting at the i-th (default: the task of a Slurm job array, else 1/1)",
+    )
+    bench_parser.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=None,
+        help="steps between the checkpoints a run resumes from after an interruption (default: the suite's "
+        "budget.checkpoint_freq, else 50000; 0: none, an interrupted run starts again)",
     )
     bench_parser.add_argument("--dry-run", action="store_true", help="list the runs and their zoo commands")
     bench_parser.add_argument("--no-report", action="store_true", help="do not write the report at the end")
@@ -113,7 +138,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         from sb3_stabq.bench.suite import SuiteError
 
         try:
-            code = bench(args.suite, args.results, args.jobs, args.shard, args.dry_run, not args.no_report)
+            code = bench(
+                args.suite, args.results, args.jobs, args.shard, args.dry_run, not args.no_report, args.checkpoint_freq
+            )
         except SuiteError as error:
             parser.exit(2, f"sb3-stabq bench: error: {error}\n")
         sys.exit(code)

@@ -13,7 +13,9 @@ import yaml
 from scipy import stats
 
 from sb3_stabq.bench.aggregate import final_score_table, iqm, iqm_interval, load_curves, write_report
+from sb3_stabq.bench.runner import CHECKPOINTS, has_checkpoint
 from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
+from sb3_stabq.common.resume import RESUMABLE_EXIT
 
 VALID = {
     "envs": ["Pendulum-v1"],
@@ -37,6 +39,7 @@ def suite_text(**changes):
         ({"budget": {"n_timesteps": 100}}, "'budget' needs 'eval_freq'"),
         ({"budget": {"n_timesteps": 100, "eval_freq": 200}}, "no evaluation would run"),
         ({"budget": {"n_timesteps": 100, "eval_freq": 50, "episodes": 3}}, "unknown key\\(s\\) \\['episodes'\\] in 'budget'"),
+        ({"budget": {"n_timesteps": 100, "eval_freq": 50, "checkpoint_freq": -1}}, "checkpoint_freq must be a number"),
         ({"algorithms": {}}, "'algorithms' must map labels"),
         ({"algorithms": {"X": {"algo": "nope"}}}, "'nope' is not an RL Zoo algorithm"),
         ({"algorithms": {"X": {"hyperparams": {}}}}, "needs 'algo'"),
@@ -225,12 +228,108 @@ def test_interrupt_stops_the_suite_and_keeps_nothing_half_done(tmp_path, whom):
         os.killpg(process.pid, signal.SIGINT)  # Ctrl-C in a terminal: the runner and its zoo process
     else:
         process.send_signal(signal.SIGTERM)  # the runner alone (kill PID, a batch scheduler): it must stop its zoo run
-    stdout, _ = process.communicate(timeout=120)
-    assert process.returncode != 0
+    stdout, _ = process.communicate(timeout=180)
+    assert process.returncode == RESUMABLE_EXIT  # "interrupted, resumable"
     assert "the same command resumes the suite" in stdout
     assert not (run_dirs[0] / "run.json").exists()
+    assert has_checkpoint(run_dirs[0]), "the interrupted zoo run wrote no checkpoint"
     assert not run_dirs[1].exists(), "a run was started after the interrupt"
     assert zoo_processes_of(results) == []
+
+
+RESUMABLE = {
+    "budget": {"n_timesteps": 2000, "eval_freq": 400, "eval_episodes": 2, "checkpoint_freq": 400},
+    "seeds": [0],
+    "hyperparams": {"learning_starts": 100, "policy_kwargs": "dict(net_arch=[32, 32])"},
+    "algorithms": {"A": {"algo": "td2gn"}},
+}
+
+
+def wait_for_checkpoint(run_dir, at_least, process, deadline_s=300):
+    """Wait until ``run_dir`` has a checkpoint of step ``at_least`` or later."""
+    deadline = time.time() + deadline_s
+    while time.time() < deadline and process.poll() is None:
+        steps = [int(p.parent.name.removeprefix("step_")) for p in (run_dir / CHECKPOINTS).glob("step_*/MANIFEST.json")]
+        if steps and max(steps) >= at_least:
+            return max(steps)
+        time.sleep(0.2)
+    raise AssertionError(f"no checkpoint of step >= {at_least} in {run_dir} (runner exit code {process.poll()})")
+
+
+def assert_resumed_whole(run_dir, log, killed, n_timesteps=2000, eval_freq=400):
+    """The finished run has exactly its budget, each evaluation once at increasing steps, and its log says where it
+    resumed."""
+    record = json.loads((run_dir / "run.json").read_text())
+    zoo_run = (run_dir / record["evaluations"]).parent
+    with np.load(run_dir / record["evaluations"]) as evaluations:
+        assert evaluations["timesteps"].tolist() == list(range(eval_freq, n_timesteps + 1, eval_freq))
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    data, _, _ = load_from_zip_file(zoo_run / f"{zoo_run.name.rsplit('_', 1)[0]}.zip")
+    assert data["num_timesteps"] == n_timesteps
+    import pandas as pd
+
+    episodes = pd.read_csv(zoo_run / "0.monitor.csv", skiprows=1)  # Pendulum's 200-step episodes, each once
+    assert (episodes["l"] == 200).all() and episodes["t"].is_monotonic_increasing
+    # from a periodic checkpoint (at an episode's end) every step is in an episode; a signal's checkpoint is taken
+    # mid-episode, and the resumed run drops that episode's steps (the run then ends within an episode)
+    assert episodes["l"].sum() == n_timesteps if killed else episodes["l"].sum() > n_timesteps - 2 * 200
+    resumed = [int(line.split()[3]) for line in log.read_text().splitlines() if line.startswith("Resumed from step")]
+    assert len(resumed) == 1 and resumed[0] > 0, log.read_text()[-3000:]
+    assert record["attempts"] == 2 and record["max_rss_mib"] > 100
+    assert record["attempts_without_end"] == killed
+    assert not (run_dir / CHECKPOINTS).exists(), "the finished run's checkpoints (its replay buffer) were kept"
+    return resumed[0]
+
+
+def test_a_sigkilled_run_resumes_with_exactly_its_budget(tmp_path):
+    suite_file = tmp_path / "resumable.yml"
+    suite_file.write_text(suite_text(**RESUMABLE))
+    results = tmp_path / "results"
+    command = [sys.executable, "-m", "sb3_stabq.cli", "bench", str(suite_file), "--results", str(results)]
+    run = load_suite(suite_file).runs()[0]
+    process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    checkpoint = wait_for_checkpoint(run.directory(results), 800, process)
+    os.killpg(process.pid, signal.SIGKILL)  # the runner and its zoo run, with no time to write anything
+    process.wait()
+    second = bench(str(suite_file), "--results", str(results), cwd=tmp_path)
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert "(resumed from its checkpoint)" in second.stdout
+    log = results / "logs" / "Pendulum-v1__A__seed_0.log"
+    assert assert_resumed_whole(run.directory(results), log, killed=1) >= checkpoint
+
+
+def test_slurm_script_passes_sigterm_on_and_requeues_and_the_requeued_task_resumes(tmp_path):
+    """The path of a preempted Slurm task, without Slurm: SIGTERM to the batch script (``--signal=B:TERM``), the runner
+    and its zoo run checkpoint and exit 75, the script requeues its job; the requeued script resumes the run."""
+    suite_file = tmp_path / "resumable.yml"
+    suite_file.write_text(suite_text(**RESUMABLE))
+    results = tmp_path / "results"
+    fake_bin = tmp_path / "bin"
+    fake_bin.mkdir()
+    (fake_bin / "scontrol").write_text(f'#!/bin/sh\necho "$@" >> {tmp_path / "scontrol.calls"}\n')
+    (fake_bin / "scontrol").chmod(0o755)
+    environment = {
+        **os.environ,
+        "PATH": f"{fake_bin}:{Path(sys.executable).parent}:{os.environ['PATH']}",
+        "SLURM_JOB_ID": "4242",
+        "SLURM_CPUS_PER_TASK": "1",
+    }
+    script = Path(__file__).parents[1] / "benchmarks" / "slurm" / "bench_array.sbatch"
+    command = ["bash", str(script), str(suite_file), str(results)]
+    run = load_suite(suite_file).runs()[0]
+    first = subprocess.Popen(command, cwd=tmp_path, env=environment, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    wait_for_checkpoint(run.directory(results), 400, first)
+    first.send_signal(signal.SIGTERM)  # to the batch script alone, as --signal=B:TERM does
+    output = first.communicate(timeout=180)[0].decode()
+    assert first.returncode == RESUMABLE_EXIT, output[-3000:]
+    assert (tmp_path / "scontrol.calls").read_text().split() == ["requeue", "4242"]
+    assert zoo_processes_of(results) == []
+    log = results / "logs" / "Pendulum-v1__A__seed_0.log"
+    assert "Stopped by signal 15" in log.read_text()
+    requeued = subprocess.run(command, cwd=tmp_path, env=environment, capture_output=True, text=True, timeout=600)
+    assert requeued.returncode == 0, requeued.stdout[-3000:] + requeued.stderr[-3000:]
+    assert_resumed_whole(run.directory(results), log, killed=0)
 
 
 @pytest.mark.parametrize(

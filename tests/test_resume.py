@@ -9,34 +9,47 @@ import textwrap
 
 import gymnasium as gym
 import numpy as np
+import pandas as pd
 import pytest
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_stabq import TD2GN
+from sb3_stabq.common.callbacks import QOverestimationCallback
 from sb3_stabq.common.resume import RESUMABLE_EXIT, ResumableTraining
 
 STEPS, EVAL_FREQ, CHECKPOINT_FREQ = 1400, 200, 400  # Pendulum episodes are 200 steps
 
 
-def _model():
-    return TD2GN(
+def _model(folder):
+    """A run that writes its files into ``folder``, as an RL Zoo run writes into ``ENV_<n>``: the Monitor CSV of its
+    training environment and the logger's progress.csv."""
+    env = DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1"), filename=str(folder / "0"))])
+    model = TD2GN(
         "MlpPolicy",
-        "Pendulum-v1",
+        env,
         learning_starts=200,
         batch_size=32,
         seed=0,
         compile_update=False,
         policy_kwargs={"net_arch": [32, 32]},
     )
+    model.set_logger(configure(str(folder), ["csv"]))
+    return model
 
 
-def _eval_callback(log_path):
+def _callbacks(folder):
+    """The callbacks of a zoo run: an EvalCallback that saves evaluations.npz and the best model, and a diagnostic
+    with a state of its own."""
     env = DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1"))])
     env.seed(1)
-    return EvalCallback(env, eval_freq=EVAL_FREQ, n_eval_episodes=2, log_path=str(log_path), verbose=0)
+    evaluations = EvalCallback(
+        env, eval_freq=EVAL_FREQ, n_eval_episodes=2, log_path=str(folder), best_model_save_path=str(folder), verbose=0
+    )
+    return [evaluations, QOverestimationCallback(eval_freq=EVAL_FREQ, log_path=str(folder))]
 
 
 class _Crash(BaseCallback):
@@ -50,28 +63,49 @@ class _Crash(BaseCallback):
         return True
 
 
-def test_a_run_resumed_after_a_crash_equals_the_uninterrupted_run(tmp_path):
-    whole, evaluations = _model(), _eval_callback(tmp_path / "whole_eval")
-    whole.learn(STEPS, callback=[evaluations, ResumableTraining(tmp_path / "whole", CHECKPOINT_FREQ)])
+def _monitor_rows(folder):
+    return pd.read_csv(folder / "0.monitor.csv", skiprows=1)
 
-    crashed = _model()
+
+def _best_parameters(folder):
+    return TD2GN.load(folder / "best_model.zip").policy.parameters()
+
+
+def test_a_run_resumed_after_a_crash_equals_the_uninterrupted_run(tmp_path):
+    whole_dir, first_dir, second_dir = (tmp_path / name for name in ("whole", "first", "second"))
+    whole, callbacks = _model(whole_dir), _callbacks(whole_dir)
+    whole.learn(STEPS, callback=[*callbacks, ResumableTraining(tmp_path / "whole_checkpoints", CHECKPOINT_FREQ)])
+    evaluations = callbacks[0]
+
+    crashed = _model(first_dir)
     with pytest.raises(RuntimeError, match="killed"):
         crashed.learn(
-            STEPS,
-            callback=[_eval_callback(tmp_path / "eval"), ResumableTraining(tmp_path / "run", CHECKPOINT_FREQ), _Crash(1000)],
+            STEPS, callback=[*_callbacks(first_dir), ResumableTraining(tmp_path / "run", CHECKPOINT_FREQ), _Crash(1000)]
         )
-    resumed, resumed_evaluations = _model(), _eval_callback(tmp_path / "eval")
+    # the resumed run writes into a new folder, as the RL Zoo does on every start
+    resumed, resumed_callbacks = _model(second_dir), _callbacks(second_dir)
     resume = ResumableTraining(tmp_path / "run", CHECKPOINT_FREQ)
-    resumed.learn(STEPS, callback=[resumed_evaluations, resume, _Crash(-1)])
+    resumed.learn(STEPS, callback=[*resumed_callbacks, resume, _Crash(-1)])
+    resumed_evaluations = resumed_callbacks[0]
 
     assert resume.resumed_from == 800  # the newest checkpoint before the crash at 1000
     assert resumed.num_timesteps == STEPS and resumed._n_updates == whole._n_updates
     assert resumed_evaluations.evaluations_timesteps == list(range(EVAL_FREQ, STEPS + 1, EVAL_FREQ))
     assert np.array_equal(np.array(resumed_evaluations.evaluations_results), np.array(evaluations.evaluations_results))
-    with np.load(tmp_path / "eval" / "evaluations.npz") as saved:  # the file holds every evaluation, each once
-        assert saved["timesteps"].tolist() == resumed_evaluations.evaluations_timesteps
     for ours, theirs in zip(resumed.policy.parameters(), whole.policy.parameters(), strict=True):
         assert th.equal(ours, theirs)
+    # the new folder holds the files of the uninterrupted run: every evaluation once, every episode once
+    for name in ("evaluations.npz", "q_overestimation.npz"):
+        with np.load(second_dir / name) as ours, np.load(whole_dir / name) as theirs:
+            assert sorted(ours) == sorted(theirs)
+            assert all(np.array_equal(ours[key], theirs[key]) for key in ours)
+    assert _monitor_rows(second_dir)[["r", "l"]].equals(_monitor_rows(whole_dir)[["r", "l"]])
+    assert _monitor_rows(second_dir)["t"].is_monotonic_increasing
+    for ours, theirs in zip(_best_parameters(second_dir), _best_parameters(whole_dir), strict=True):
+        assert th.equal(ours, theirs)
+    progress, whole_progress = (pd.read_csv(d / "progress.csv") for d in (second_dir, whole_dir))
+    columns = [c for c in whole_progress.columns if not c.startswith("time/")]
+    assert progress[columns].equals(whole_progress[columns])
 
 
 SCRIPT = textwrap.dedent(

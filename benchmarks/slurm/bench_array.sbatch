@@ -6,13 +6,34 @@
 #
 #   sbatch --array=1-8 benchmarks/slurm/bench_array.sbatch zoo_configs/mujoco_small.yml results/mujoco_small
 #
+# Preemption and time limits: Slurm sends SIGTERM to this script 120 s before it stops the task (--signal), this
+# script passes it on to the runner, every zoo run writes a checkpoint and exits, and the task is requeued
+# (--requeue; `scontrol requeue` where the time limit, not a preemption, ends it). The requeued task resumes its runs
+# from their checkpoints. Exit status 75: interrupted, resumable.
+#
 #SBATCH --job-name=sb3-stabq-bench
 #SBATCH --cpus-per-task=2
 #SBATCH --mem=16G
 #SBATCH --time=24:00:00
 #SBATCH --output=slurm-%A_%a.out
+#SBATCH --open-mode=append
+#SBATCH --requeue
+#SBATCH --signal=B:TERM@120
 set -euo pipefail
 suite="${1:?usage: sbatch --array=1-N bench_array.sbatch SUITE.yml RESULTS_FOLDER}"
 results="${2:?usage: sbatch --array=1-N bench_array.sbatch SUITE.yml RESULTS_FOLDER}"
 # Activate the environment that has sb3-stabq installed, e.g.: source ~/venvs/sb3-stabq/bin/activate
-sb3-stabq bench "$suite" --results "$results" --jobs "${SLURM_CPUS_PER_TASK:-1}"
+sb3-stabq bench "$suite" --results "$results" --jobs "${SLURM_CPUS_PER_TASK:-1}" &
+runner=$!
+trap 'kill -TERM "$runner" 2>/dev/null || true' TERM
+status=0
+wait "$runner" || status=$?
+while kill -0 "$runner" 2>/dev/null; do # `wait` returned for the signal: wait for the checkpoints to be written
+    status=0
+    wait "$runner" || status=$?
+done
+if [ "$status" -eq 75 ] && [ -n "${SLURM_JOB_ID:-}" ]; then
+    echo "interrupted: requeueing job $SLURM_JOB_ID, which resumes its runs from their checkpoints"
+    scontrol requeue "$SLURM_JOB_ID" || true # already requeued by a preemption
+fi
+exit "$status"

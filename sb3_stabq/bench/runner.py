@@ -5,6 +5,10 @@ Layout of a results folder::
     suite.yml                      the suite it holds (a different suite is refused)
     commands.txt, machine.json     every invocation (command line, host, date) and each host's machine
     runs/ENV/LABEL/seed_S/         the zoo's log folder: ALGO/ENV_1/evaluations.npz, monitor, config, model
+      checkpoints/                 the run's checkpoints (sb3_stabq.common.resume), deleted once it is finished;
+                                   a resumed run continues in the zoo's next folder (ALGO/ENV_2, ...), which then
+                                   holds the whole run (evaluations, monitor, best model, final model)
+      attempts.jsonl               one line per start: wall time, exit code, peak memory (RSS)
     runs/ENV/LABEL/seed_S/run.json written last: the run is finished (never redone)
     zoo/LABEL/ALGO/ENV_S           links to the runs in the layout of the zoo's plots:
                                    rl_zoo3 all_plots -a ALGO -e ENV -f zoo/LABEL ... -o scores.pkl
@@ -36,8 +40,12 @@ import yaml
 from tqdm import tqdm
 
 from sb3_stabq.bench.suite import Run, Suite, SuiteError
+from sb3_stabq.common.resume import RESUMABLE_EXIT
 
 DONE_FILE = "run.json"
+CHECKPOINTS = "checkpoints"
+ATTEMPTS = "attempts.jsonl"
+STOP_GRACE_S = 100.0  # for a zoo run to write its checkpoint after SIGTERM (Slurm's --signal=B:TERM@120 leaves 120 s)
 
 
 def _die_with_parent() -> None:
@@ -58,8 +66,9 @@ class _ZooProcesses:
         self._running: set[subprocess.Popen] = set()
         self._stopping = False
 
-    def run(self, command: list[str], log: IO[str]) -> int | None:
-        """Run ``command`` to its end; ``None`` if the runner is stopping (then it is not started, or stopped)."""
+    def run(self, command: list[str], log: IO[str]) -> tuple[int, int] | None:
+        """Run ``command`` to its end: its exit status and peak memory (RSS, KiB); ``None`` if the runner is stopping
+        (then it is not started, or stopped)."""
         environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
         with self._lock:
             if self._stopping:
@@ -68,14 +77,19 @@ class _ZooProcesses:
                 command, stdout=log, stderr=subprocess.STDOUT, env=environment, preexec_fn=_die_with_parent
             )
             self._running.add(process)
+        max_rss_kib = 0
         try:
-            returncode = process.wait()
+            _, status, usage = os.wait4(process.pid, 0)
+            process.returncode, max_rss_kib = os.waitstatus_to_exitcode(status), usage.ru_maxrss
+        except ChildProcessError:  # reaped by stop()'s wait in another thread
+            process.wait()
         finally:
             with self._lock:
                 self._running.discard(process)
-        return None if self._stopping else returncode
+        return None if self._stopping else (process.returncode, max_rss_kib)
 
-    def stop(self, grace_s: float = 30.0) -> None:
+    def stop(self, grace_s: float = STOP_GRACE_S) -> None:
+        """SIGTERM every zoo run (each writes a checkpoint and exits); SIGKILL those still running after ``grace_s``."""
         with self._lock:
             self._stopping = True
             running = list(self._running)
@@ -121,12 +135,20 @@ def check_runnable(suite: Suite) -> None:
 
 
 def train_command(run: Run, suite: Suite, results: str | os.PathLike) -> list[str]:
-    """``python -m sb3_stabq.zoo train ...`` for one run (the zoo's CLI with our algorithms registered)."""
+    """``python -m sb3_stabq.zoo train ...`` for one run (the zoo's CLI with our algorithms registered), with the
+    suite's callbacks as zoo ``callback`` entries: the Q diagnostic, and the checkpoints of a resumable run."""
     hyperparams = dict(run.hyperparams)
+    run_dir = run.directory(results)
+    callbacks: list[dict[str, Any]] = []
     if suite.q_overestimation is not None:
         wrapper = hyperparams.get("env_wrapper", (zoo_hyperparams_entry(run.algo, run.env) or {}).get("env_wrapper"))
-        kwargs = {**suite.q_overestimation, "log_path": str(run.directory(results)), "env_wrapper": wrapper}
-        hyperparams["callback"] = [{"sb3_stabq.common.callbacks.QOverestimationCallback": kwargs}]
+        kwargs = {**suite.q_overestimation, "log_path": str(run_dir), "env_wrapper": wrapper}
+        callbacks.append({"sb3_stabq.common.callbacks.QOverestimationCallback": kwargs})
+    if suite.checkpoint_freq:
+        kwargs = {"save_path": str(run_dir / CHECKPOINTS), "checkpoint_freq": suite.checkpoint_freq}
+        callbacks.append({"sb3_stabq.common.resume.ResumableTraining": kwargs})
+    if callbacks:
+        hyperparams["callback"] = callbacks
     command = [
         sys.executable, "-m", "sb3_stabq.zoo", "train",
         "--algo", run.algo, "--env", run.env, "--seed", str(run.seed),
@@ -138,9 +160,25 @@ def train_command(run: Run, suite: Suite, results: str | os.PathLike) -> list[st
     return command
 
 
+def _attempt_number(zoo_run: Path) -> int:
+    suffix = zoo_run.name.rsplit("_", 1)[-1]
+    return int(suffix) if suffix.isdigit() else 0
+
+
 def evaluations_file(run_dir: Path) -> Path | None:
-    found = sorted(run_dir.glob("*/*/evaluations.npz"))
-    return found[0] if found else None
+    """The ``evaluations.npz`` of the run's newest zoo folder (``ALGO/ENV_<n>``, highest ``n``) that has one: after a
+    resumption, the folder that holds every evaluation."""
+    found = sorted(run_dir.glob("*/*/evaluations.npz"), key=lambda path: _attempt_number(path.parent))
+    return found[-1] if found else None
+
+
+def _record_attempt(run_dir: Path, entry: dict[str, Any]) -> None:
+    with open(run_dir / ATTEMPTS, "a") as attempts:
+        attempts.write(json.dumps(entry) + "\n")
+
+
+def has_checkpoint(run_dir: Path) -> bool:
+    return any((run_dir / CHECKPOINTS).glob("step_*/MANIFEST.json"))
 
 
 def is_done(run: Run, results: str | os.PathLike) -> bool:
@@ -164,27 +202,35 @@ def claim(run_dir: Path) -> Iterator[bool]:
 
 
 def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _ZooProcesses) -> dict[str, Any]:
-    """Train one run unless it is finished or being trained elsewhere; an unfinished folder is started afresh."""
+    """Train one run unless it is finished or being trained elsewhere. An unfinished run resumes from its newest
+    checkpoint; one without a checkpoint is started afresh."""
     run_dir = run.directory(results)
     with claim(run_dir) as claimed:
         if not claimed:
             return {"status": "busy"}
         if is_done(run, results):
             return {"status": "skipped"}
-        restarted = run_dir.exists()
+        resumed = suite.checkpoint_freq > 0 and has_checkpoint(run_dir)
+        restarted = run_dir.exists() and not resumed
         if restarted:
             shutil.rmtree(run_dir)
         command = train_command(run, suite, results)
         log_path = Path(results) / "logs" / f"{run.env.replace('/', '_')}__{run.label}__seed_{run.seed}.log"
         log_path.parent.mkdir(parents=True, exist_ok=True)
-        start = time.time()
+        run_dir.mkdir(parents=True, exist_ok=True)
+        start, started = time.time(), datetime.datetime.now().isoformat(timespec="seconds")
+        _record_attempt(run_dir, {"started": started, "host": socket.gethostname()})
         with open(log_path, "a") as log:
-            log.write(f"\n=== {datetime.datetime.now().isoformat(timespec='seconds')} {socket.gethostname()}: {command}\n")
+            log.write(f"\n=== {started} {socket.gethostname()}: {command}\n")
             log.flush()
-            returncode = zoo_processes.run(command, log)
-        if returncode is None:
+            finished = zoo_processes.run(command, log)
+        returncode, max_rss_kib = finished if finished is not None else (None, 0)
+        ended = {"wall_s": round(time.time() - start, 1), "returncode": returncode, "max_rss_mib": round(max_rss_kib / 1024)}
+        _record_attempt(run_dir, {"ended": started, **ended})
+        if finished is None:
             return {"status": "stopped"}
-        wall_s = time.time() - start
+        if returncode == RESUMABLE_EXIT:
+            return {"status": "interrupted", "log": str(log_path)}
         evaluations = evaluations_file(run_dir)
         if returncode != 0 or evaluations is None:
             return {"status": "failed", "returncode": returncode, "log": str(log_path), "restarted": restarted}
@@ -198,14 +244,21 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _
                 "log": str(log_path),
                 "restarted": restarted,
             }
+        lines = [json.loads(line) for line in (run_dir / ATTEMPTS).read_text().splitlines()]
+        starts, ends = [a for a in lines if "started" in a], [a for a in lines if "ended" in a]
         record = {
             "label": run.label, "algo": run.algo, "env": run.env, "seed": run.seed, "command": command,
-            "wall_s": round(wall_s, 1), "final_score": final, "evaluations": str(evaluations.relative_to(run_dir)),
+            "wall_s": round(sum(a["wall_s"] for a in ends), 1), "attempts": len(starts),
+            # an attempt whose runner was killed by SIGKILL records no end, and its time is not in wall_s
+            "attempts_without_end": len(starts) - len(ends),
+            "max_rss_mib": max(a["max_rss_mib"] for a in ends), "final_score": final,
+            "evaluations": str(evaluations.relative_to(run_dir)),
             "host": socket.gethostname(), "finished": datetime.datetime.now().isoformat(timespec="seconds"),
         }  # fmt: skip
         (run_dir / DONE_FILE).write_text(json.dumps(record, indent=1))
+        shutil.rmtree(run_dir / CHECKPOINTS, ignore_errors=True)  # the replay buffer: gigabytes, of no use any more
         _link_for_zoo_plots(run, results, evaluations.parent)
-        return {"status": "done", "restarted": restarted, **record}
+        return {"status": "done", "restarted": restarted, "resumed": resumed, **record}
 
 
 def _link_for_zoo_plots(run: Run, results: str | os.PathLike, zoo_run: Path) -> None:
@@ -263,7 +316,10 @@ def _outcome_line(run: Run, outcome: dict[str, Any]) -> str:
     status = outcome["status"]
     if status == "done":
         again = " (restarted an interrupted run)" if outcome["restarted"] else ""
+        again += " (resumed from its checkpoint)" if outcome["resumed"] else ""
         return f"done    {run.key}: final score {outcome['final_score']:.2f} in {outcome['wall_s']:.0f} s{again}"
+    if status == "interrupted":
+        return f"interrupted {run.key}: stopped by a signal after writing a checkpoint; the same command resumes it"
     if status == "failed":
         return f"FAILED  {run.key}: exit code {outcome['returncode']}, see {outcome['log']}"
     if status == "busy":
@@ -273,8 +329,11 @@ def _outcome_line(run: Run, outcome: dict[str, Any]) -> str:
     return f"stopped {run.key}: the runner is stopping"
 
 
-def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: int = 1, argv: list[str] | None = None) -> int:
-    """Train ``runs`` (a shard of the suite) ``jobs`` at a time with a progress bar; return the number that failed."""
+def run_suite(
+    suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: int = 1, argv: list[str] | None = None
+) -> dict[str, int]:
+    """Train ``runs`` (a shard of the suite) ``jobs`` at a time with a progress bar; return how many ended in each
+    status (``done``, ``failed``, ``interrupted``, ...)."""
     if jobs < 1:
         raise SuiteError(f"--jobs must be >= 1, got {jobs}")
     check_runnable(suite)
@@ -286,7 +345,7 @@ def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: i
             pending.append(run)
         else:
             _link_for_zoo_plots(run, results, zoo_run.parent)
-    failed = 0
+    counts: dict[str, int] = {}
     zoo_processes = _ZooProcesses()
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
     previous_sigterm = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
@@ -295,11 +354,12 @@ def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: i
             futures = {pool.submit(execute, run, suite, results, zoo_processes): run for run in pending}
             for future in concurrent.futures.as_completed(futures):
                 run, outcome = futures[future], future.result()
-                failed += outcome["status"] == "failed"
+                counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1
                 progress.write(_outcome_line(run, outcome))
                 progress.update()
     except KeyboardInterrupt:
-        # Start no more runs and stop the running ones; their unfinished folders restart on the next call.
+        # Start no more runs and stop the running ones: each writes a checkpoint (or, without checkpoints, its
+        # unfinished folder restarts on the next call).
         pool.shutdown(wait=False, cancel_futures=True)
         zoo_processes.stop()
         print(f"interrupted: finished runs are kept in {results}; the same command resumes the suite", flush=True)
@@ -307,4 +367,4 @@ def run_suite(suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: i
     finally:
         signal.signal(signal.SIGTERM, previous_sigterm)
     pool.shutdown()
-    return failed
+    return counts

@@ -5,7 +5,7 @@ A suite is a YAML file (see ``zoo_configs/``)::
     name: navigation
     envs: [Navigation2D-v0, Navigation10D-v0]
     seeds: 3                      # or a list: [0, 1, 2]
-    budget: {n_timesteps: 10000, eval_freq: 2000, eval_episodes: 10}
+    budget: {n_timesteps: 10000, eval_freq: 2000, eval_episodes: 10}   # checkpoint_freq: 50000 (0: none)
     hyperparams: {learning_starts: 1000}        # optional, for every algorithm
     q_overestimation: {eval_freq: 2000, n_eval_episodes: 3}   # optional diagnostic
     score_bounds: {Navigation2D-v0: [-1, 1]}    # optional, for normalizing across environments
@@ -14,7 +14,9 @@ A suite is a YAML file (see ``zoo_configs/``)::
       TD2GN: {algo: td2gn}
 
 Every (algorithm label, environment, seed) is one RL Zoo training run; ``hyperparams`` entries override the
-algorithm's zoo YAML entry for that environment, as ``rl_zoo3 train -params`` does.
+algorithm's zoo YAML entry for that environment, as ``rl_zoo3 train -params`` does. Every ``checkpoint_freq`` steps
+(default :data:`DEFAULT_CHECKPOINT_FREQ`) a run writes a checkpoint it resumes from when it is interrupted
+(``sb3_stabq.common.resume``); a checkpoint changes nothing in the run's numbers.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from typing import Any
 import yaml
 
 SUITE_KEYS = {"name", "envs", "seeds", "budget", "hyperparams", "algorithms", "q_overestimation", "score_bounds"}
-BUDGET_KEYS = {"n_timesteps", "eval_freq", "eval_episodes"}
+BUDGET_KEYS = {"n_timesteps", "eval_freq", "eval_episodes", "checkpoint_freq"}
+DEFAULT_CHECKPOINT_FREQ = 50_000
 ALGORITHM_KEYS = {"algo", "hyperparams"}
 Q_KEYS = {"eval_freq", "n_eval_episodes"}
 
@@ -67,6 +70,7 @@ class Suite:
     q_overestimation: dict[str, int] | None
     score_bounds: dict[str, tuple[float, float]]
     source: str
+    checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ
 
     @property
     def labels(self) -> list[str]:
@@ -99,6 +103,15 @@ def _positive_int(value: Any, where: str, path: str) -> int:
     return value
 
 
+def parse_checkpoint_freq(value: Any, where: str) -> int:
+    """A number of steps between checkpoints: a non-negative integer (0: no checkpoints)."""
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise SuiteError(f"{where} must be a number of steps (0: no checkpoints), got {value!r}")
+    return value
+
+
 def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None = None) -> Suite:
     """Validate a suite's YAML text. ``known_algos``: the zoo's algorithm keys, checked when given."""
     data = _mapping(yaml.safe_load(text), "the suite", SUITE_KEYS, path)
@@ -126,6 +139,8 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
             f"{path}: budget.eval_freq ({eval_freq}) exceeds n_timesteps ({n_timesteps}): no evaluation would run"
         )
     eval_episodes = _positive_int(budget.get("eval_episodes", 10), "budget.eval_episodes", path)
+    checkpoints = budget.get("checkpoint_freq", DEFAULT_CHECKPOINT_FREQ)
+    checkpoints = parse_checkpoint_freq(checkpoints, f"{path}: budget.checkpoint_freq")
     shared = data.get("hyperparams") or {}
     if not isinstance(shared, dict):
         raise SuiteError(f"{path}: 'hyperparams' must be a mapping of zoo hyperparameters, got {shared!r}")
@@ -164,7 +179,9 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
             raise SuiteError(f"{path}: score_bounds.{env} must be [low, high] with low < high, got {pair!r}")
         score_bounds[env] = (float(pair[0]), float(pair[1]))
     name = data.get("name") or Path(path).stem
-    return Suite(name, envs, seeds, n_timesteps, eval_freq, eval_episodes, parsed, q_overestimation, score_bounds, text)
+    return Suite(
+        name, envs, seeds, n_timesteps, eval_freq, eval_episodes, parsed, q_overestimation, score_bounds, text, checkpoints
+    )
 
 
 def load_suite(path: str | os.PathLike, known_algos: set[str] | None = None) -> Suite:

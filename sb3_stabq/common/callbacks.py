@@ -94,6 +94,9 @@ class QOverestimationCallback(BaseCallback):
         self.logger.record("eval/q_start", float(np.mean(q_values)))
         self.logger.record("eval/mc_return", float(np.mean(returns)))
         self.logger.record("eval/q_overestimation", float(np.mean(q_values) - np.mean(returns)))
+        self._write()
+
+    def _write(self) -> None:
         if self.log_path is not None:
             os.makedirs(self.log_path, exist_ok=True)
             np.savez(
@@ -102,6 +105,16 @@ class QOverestimationCallback(BaseCallback):
                 q_start=np.array(self.q_start),
                 mc_return=np.array(self.mc_return),
             )
+
+    def state_dict(self) -> dict[str, Any]:
+        """The evaluations so far (kept in a checkpoint by ``ResumableTraining``)."""
+        return {"timesteps": self.timesteps, "q_start": self.q_start, "mc_return": self.mc_return}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from ``state_dict()``'s evaluations, and rewrite ``q_overestimation.npz`` with them."""
+        self.timesteps, self.q_start, self.mc_return = (list(state[key]) for key in ("timesteps", "q_start", "mc_return"))
+        if self.timesteps:
+            self._write()
 
     def _episode(self, seed: int) -> tuple[float, float]:
         """Q(s0, a0) of the deterministic policy, and the discounted return it then collects."""

@@ -5,9 +5,16 @@ progress and its gradient steps), the callback writes a checkpoint (``sb3_stabq.
 uninterrupted run would still have: the model with its optimizers and counters, the replay buffer (only the rows
 added since the previous checkpoint), the random states (torch, numpy, ``random``, the action space, every training
 and evaluation environment), the state of the other callbacks of the ``learn()`` call (an ``EvalCallback``'s
-evaluations so far and best score), and VecNormalize's statistics. Starting the same ``learn()`` again with the same
-callback continues from the newest intact checkpoint. After a signal it exits with :data:`RESUMABLE_EXIT`
-("interrupted, resumable").
+evaluations so far, best score and best model; a callback's own ``state_dict()``), VecNormalize's statistics, and the
+files an uninterrupted run would have written so far: the training environments' Monitor CSVs and the logger's
+``progress.csv``. Starting the same ``learn()`` again with the same callback continues from the newest intact
+checkpoint, and rewrites those files (``evaluations.npz``, ``best_model.zip``, the monitors, ``progress.csv``) as they
+were at the checkpoint, in the folders the resumed run writes to (the RL Zoo opens a new ``ENV_<n+1>`` folder for
+every start). After a signal it exits with :data:`RESUMABLE_EXIT` ("interrupted, resumable").
+
+A callback keeps its own state across a resumption by defining ``state_dict() -> dict`` and
+``load_state_dict(state)`` (as ``QOverestimationCallback`` does). TensorBoard event files are not carried over: the
+resumed run's events start at the resumed step in a new event file.
 
 What cannot be restored: the physics state of an environment in the middle of an episode. Periodic checkpoints are
 therefore taken at the end of an episode, where the environments' random states before their reset are enough to
@@ -19,8 +26,10 @@ from __future__ import annotations
 
 import pickle
 import random
+import shutil
 import signal
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -28,8 +37,10 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+from stable_baselines3.common.logger import CSVOutputFormat
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.save_util import load_from_zip_file
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_stabq.common.checkpoint import Checkpoint, CheckpointStore
 
@@ -53,6 +64,8 @@ EVAL_STATE = (
     "best_mean_reward",
     "last_mean_reward",
 )
+MONITOR_STATE = ("episode_returns", "episode_lengths", "episode_times", "total_steps")
+BEST_MODEL = "best_model.zip"
 
 
 def _callbacks(callback: BaseCallback | None) -> Iterator[BaseCallback]:
@@ -81,6 +94,50 @@ def _set_env_random_states(env: VecEnv, states: list[dict[str, Any]]) -> None:
         generator = np.random.Generator(getattr(np.random, state["bit_generator"])())
         generator.bit_generator.state = state
         env.set_attr("np_random", generator, indices=[index])
+
+
+def _monitors(env: VecEnv) -> list[Monitor] | None:
+    """The Monitor wrapper of each training environment, where this process holds them (a ``DummyVecEnv``);
+    ``None`` otherwise (a ``SubprocVecEnv``'s monitors write in other processes, and are not carried over)."""
+    base = env.unwrapped
+    if not isinstance(base, DummyVecEnv):
+        return None
+    found = []
+    for wrapped in base.envs:
+        while not isinstance(wrapped, Monitor) and hasattr(wrapped, "env"):
+            wrapped = wrapped.env
+        if not isinstance(wrapped, Monitor):
+            return None
+        found.append(wrapped)
+    return found
+
+
+def _monitor_state(monitor: Monitor) -> dict[str, Any]:
+    state: dict[str, Any] = {name: getattr(monitor, name) for name in MONITOR_STATE}
+    state["elapsed_s"] = time.time() - monitor.t_start
+    writer = monitor.results_writer
+    if writer is not None:
+        writer.file_handler.flush()
+        with open(writer.file_handler.name) as file:
+            state["csv"] = file.read()
+    return state
+
+
+def _set_monitor_state(monitor: Monitor, state: dict[str, Any]) -> None:
+    for name in MONITOR_STATE:
+        setattr(monitor, name, list(state[name]) if isinstance(state[name], list) else state[name])
+    monitor.t_start = time.time() - state["elapsed_s"]  # the CSV's "t" goes on from where it stopped
+    writer = monitor.results_writer
+    if writer is not None and "csv" in state:
+        _rewrite(writer.file_handler, state["csv"])
+
+
+def _rewrite(file: Any, text: str) -> None:
+    """Replace the contents of an open text file (opened for writing) with ``text``."""
+    file.seek(0)
+    file.truncate()
+    file.write(text)
+    file.flush()
 
 
 class ResumableTraining(BaseCallback):
@@ -175,12 +232,18 @@ class ResumableTraining(BaseCallback):
             },
             "callbacks": [self._callback_state(c) for c in self._others],
             "vec_normalize": model.get_vec_normalize_env(),
+            "monitors": [_monitor_state(m) for m in _monitors(self.training_env) or []],
+            "progress_csv": [(f.keys, _read(f.file)) for f in self._csv_formats()],
         }
+        best_models = [self._best_model(c) for c in self._others]
 
         def write(folder: Path) -> None:
             model.save(folder / "model.zip")
             with open(folder / "state.pkl", "wb") as file:
                 pickle.dump(state, file)
+            for index, best in enumerate(best_models):
+                if best is not None and best.exists():
+                    shutil.copyfile(best, folder / f"{index}_{BEST_MODEL}")
 
         buffer = getattr(model, "replay_buffer", None)
         self.store.save(model.num_timesteps, write, buffer, self._buffer_rows() if buffer is not None else 0)
@@ -188,15 +251,51 @@ class ResumableTraining(BaseCallback):
         if self.verbose:
             print(f"Checkpoint at step {model.num_timesteps} written to {self.store.root}", flush=True)
 
+    def _csv_formats(self) -> list[CSVOutputFormat]:
+        return [f for f in self.model.logger.output_formats if isinstance(f, CSVOutputFormat)]
+
+    @staticmethod
+    def _best_model(callback: BaseCallback) -> Path | None:
+        """Where an EvalCallback saves its best model, or ``None``."""
+        if isinstance(callback, EvalCallback) and callback.best_model_save_path is not None:
+            return Path(callback.best_model_save_path) / BEST_MODEL
+        return None
+
     @staticmethod
     def _callback_state(callback: BaseCallback) -> dict[str, Any]:
         state: dict[str, Any] = {"n_calls": callback.n_calls, "num_timesteps": callback.num_timesteps}
         if isinstance(callback, EvalCallback):
             state.update({name: getattr(callback, name) for name in EVAL_STATE})
             state["eval_env_random"] = _env_random_states(callback.eval_env)
+        if hasattr(callback, "state_dict"):
+            state["own"] = callback.state_dict()
         return state
 
+    def _restore_callback(self, index: int, callback: BaseCallback, saved: dict[str, Any], checkpoint: Checkpoint) -> None:
+        callback.n_calls, callback.num_timesteps = saved["n_calls"], saved["num_timesteps"]
+        if isinstance(callback, EvalCallback):
+            for name in EVAL_STATE:
+                setattr(callback, name, saved[name])
+            _set_env_random_states(callback.eval_env, saved["eval_env_random"])
+            if callback.log_path is not None and callback.evaluations_timesteps:
+                # evaluations.npz as at the checkpoint (EvalCallback rewrites it whole at each evaluation)
+                arrays: dict[str, Any] = {
+                    "timesteps": callback.evaluations_timesteps,
+                    "results": callback.evaluations_results,
+                    "ep_lengths": callback.evaluations_length,
+                }
+                if callback.evaluations_successes:
+                    arrays["successes"] = callback.evaluations_successes
+                np.savez(callback.log_path, **arrays)
+        best, saved_best = self._best_model(callback), checkpoint.path / f"{index}_{BEST_MODEL}"
+        if best is not None and saved_best.exists():
+            best.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(saved_best, best)
+        if "own" in saved:
+            callback.load_state_dict(saved["own"])  # type: ignore[attr-defined]
+
     def _restore(self, checkpoint: Checkpoint) -> None:
+        """Load ``checkpoint`` into the model, its buffer, the callbacks, the environments and the files."""
         model = self.model
         model.set_parameters(str(checkpoint.path / "model.zip"), exact_match=True, device=model.device)
         data, _, _ = load_from_zip_file(checkpoint.path / "model.zip", device=model.device)
@@ -220,12 +319,15 @@ class ResumableTraining(BaseCallback):
                 f"the checkpoint in {checkpoint.path} holds {len(state['callbacks'])} other callbacks, this run has "
                 f"{len(self._others)}: resume with the callbacks of the interrupted run"
             )
-        for callback, saved in zip(self._others, state["callbacks"], strict=True):
-            callback.n_calls, callback.num_timesteps = saved["n_calls"], saved["num_timesteps"]
-            if isinstance(callback, EvalCallback):
-                for name in EVAL_STATE:
-                    setattr(callback, name, saved[name])
-                _set_env_random_states(callback.eval_env, saved["eval_env_random"])
+        for index, (callback, saved) in enumerate(zip(self._others, state["callbacks"], strict=True)):
+            self._restore_callback(index, callback, saved, checkpoint)
+        monitors = _monitors(self.training_env) or []
+        if len(monitors) == len(state["monitors"]):
+            for monitor, saved_monitor in zip(monitors, state["monitors"], strict=True):
+                _set_monitor_state(monitor, saved_monitor)
+        for csv_format, (keys, text) in zip(self._csv_formats(), state["progress_csv"], strict=False):
+            csv_format.keys = list(keys)
+            _rewrite(csv_format.file, text)
         random_state = state["random"]
         _set_env_random_states(self.training_env, random_state["envs"])
         # a new episode from the saved random states: the same one as uninterrupted after an episode's end
@@ -242,3 +344,12 @@ class ResumableTraining(BaseCallback):
         self.resumed_from = model.num_timesteps
         if self.verbose:
             print(f"Resumed from step {model.num_timesteps} (checkpoint {checkpoint.path})", flush=True)
+
+
+def _read(file: Any) -> str:
+    """The whole contents of an open text file (opened for reading and writing), leaving its position at the end."""
+    file.flush()
+    file.seek(0)
+    text = file.read()
+    file.seek(0, 2)
+    return text

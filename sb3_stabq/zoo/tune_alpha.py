@@ -16,7 +16,8 @@ on the trial (``seed_<s>`` user attributes).
   grace period and retried with the same alpha, up to 3 times) or a journal file ``x.log`` (no heartbeats: an
   interrupted worker fails its trial on its way out, which is retried; a SIGKILLed one leaves it RUNNING).
 - Training runs live in ``--results`` (default ``results/tune-alpha/STUDY``) under ``runs/ENV/ALGO_alpha_A/seed_S``:
-  a finished run is never trained again, whichever trial asks for it (a retried trial reuses its seeds).
+  a finished run is never trained again, whichever trial asks for it (a retried trial reuses its seeds), and an
+  interrupted one resumes from its newest checkpoint (every ``--checkpoint-freq`` steps, default 50k).
 - ``--pruner median`` stops a trial whose IQM at an evaluation step is below the median of earlier trials at that
   step (Optuna's ``MedianPruner``): cheaper, but a late-blooming alpha can be cut off, and a pruned trial has no
   final score in the report.
@@ -51,7 +52,7 @@ from sb3_stabq.bench.runner import (
     execute,
     zoo_hyperparams_entry,
 )
-from sb3_stabq.bench.suite import Run, Suite
+from sb3_stabq.bench.suite import DEFAULT_CHECKPOINT_FREQ, Run, Suite
 from sb3_stabq.zoo.study import open_storage as zoo_storage
 
 TABLE_3_1_GRID = (0.1, 0.2, 0.4, 0.5, 0.6, 0.7, 0.9, 0.99)
@@ -144,6 +145,7 @@ class AlphaObjective:
             q_overestimation=None,
             score_bounds={},
             source="",
+            checkpoint_freq=args.checkpoint_freq,
         )
         self.zoo_processes = _ZooProcesses()
 
@@ -194,8 +196,8 @@ class AlphaObjective:
                 return
             if outcome["status"] == "failed":
                 raise RuntimeError(f"training {run.key} at alpha {run.hyperparams['asymmetry']} failed: see {outcome['log']}")
-            if outcome["status"] == "stopped":
-                raise RuntimeError("stopped")
+            if outcome["status"] in ("stopped", "interrupted"):  # the retried trial resumes it from its checkpoint
+                raise RuntimeError(outcome["status"])
             time.sleep(POLL_S)  # busy: trained by another worker right now
 
     def _report_progress(self, trial: Any, runs: list[Run], reported: int) -> int:
@@ -456,6 +458,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n-timesteps", type=int, default=100_000)
     parser.add_argument("--eval-freq", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=DEFAULT_CHECKPOINT_FREQ,
+        help="steps between the checkpoints an interrupted seed resumes from (0: none, it starts again)",
+    )
     parser.add_argument("--pruner", choices=("none", "median"), default="none")
     parser.add_argument("--jobs", type=int, default=1, help="seeds of a trial trained at a time (one thread each)")
     parser.add_argument("--results", default=None, help="folder of the training runs (default results/tune-alpha/STUDY)")
@@ -475,6 +483,8 @@ def main(args: argparse.Namespace) -> None:
         raise TuneAlphaError("--env is required to tune (e.g. --env Pendulum-v1)")
     if args.seeds < 1 or args.jobs < 1 or args.n_timesteps < 1 or args.eval_freq < 1:
         raise TuneAlphaError("--seeds, --jobs, --n-timesteps and --eval-freq must be positive")
+    if args.checkpoint_freq < 0:
+        raise TuneAlphaError(f"--checkpoint-freq {args.checkpoint_freq}: use a number of steps, or 0 for no checkpoints")
     if args.alphas:
         parse_alphas(args.alphas)
     if args.sampler == "tpe" and args.n_trials is None:
