@@ -171,6 +171,12 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
     scores = pickle.loads((results / "scores.pkl").read_bytes())
     assert sorted(scores["Pendulum-v1"]) == ["TD2GN-TD2GN", "TD3-TD3"]
     assert len(scores["Pendulum-v1"]["TD3-TD3"]["last_evals"]) == 2  # both seeds
+    # ... and the zoo's enjoy replays a run's final model through the same links (--exp-id N: seed N, N >= 1)
+    enjoy = subprocess.run(
+        ["rl_zoo3", "enjoy", "--algo", "td2gn", "--env", "Pendulum-v1", "-f", "zoo/TD2GN", "--exp-id", "1",
+         "-n", "300", "--no-render"], cwd=results, capture_output=True, text=True,
+    )  # fmt: skip
+    assert enjoy.returncode == 0 and "Pendulum-v1_1/Pendulum-v1.zip" in enjoy.stdout, enjoy.stdout + enjoy.stderr
 
     # Resume: finished runs are not redone. An interrupted run (folder without run.json) restarts from scratch.
     stamps = {key: path.stat().st_mtime_ns for key, path in done.items()}
