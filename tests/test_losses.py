@@ -1,10 +1,10 @@
 import pytest
 import torch as th
 
+from sb3_stabq.common.asymmetry import parse_asymmetry
 from sb3_stabq.common.losses import (
     actor_q_loss,
     asymmetric_td_loss,
-    check_asymmetry,
     ensemble_critic_loss,
     entropy_coef_loss,
     max_entropy_actor_loss,
@@ -60,7 +60,7 @@ def test_actor_loss_averages_over_critics_and_batch():
 @pytest.mark.parametrize("alpha", [0.0, 1.0, -0.1, 1.5])
 def test_asymmetry_outside_open_interval_is_rejected(alpha):
     with pytest.raises(ValueError, match=r"outside \(0, 1\)"):
-        check_asymmetry(alpha)
+        parse_asymmetry(alpha)
 
 
 def test_max_entropy_actor_loss_on_known_numbers():

@@ -16,12 +16,13 @@ class AQL(TD2GN):
 
     :param policy: ``"MlpPolicy"``, ``"MultiInputPolicy"`` or a policy class
     :param env: the environment
-    :param asymmetry: alpha in (0, 1); larger penalizes over-estimation more
+    :param asymmetry: alpha in (0, 1); larger penalizes over-estimation more. ``"auto"`` (or ``"auto_0.6"``) adjusts
+        it during training, see :class:`~sb3_stabq.TD2GN`
     :param kwargs: every other argument of :class:`~sb3_stabq.TD2GN`; ``policy_kwargs["n_critics"]``, if
         given, must be 1
     """
 
-    def __init__(self, policy: Any, env: Any, asymmetry: float | None = None, **kwargs: Any) -> None:
+    def __init__(self, policy: Any, env: Any, asymmetry: float | str | None = None, **kwargs: Any) -> None:
         # A missing asymmetry is reported by _setup_model (which load() also runs, after restoring it).
         super().__init__(policy, env, asymmetry=asymmetry, **kwargs)  # type: ignore[arg-type]
 

@@ -5,17 +5,7 @@ from __future__ import annotations
 import torch as th
 
 
-def check_asymmetry(asymmetry: float) -> float:
-    """Validate alpha of the asymmetric loss: it must lie strictly between 0 and 1."""
-    if not 0.0 < asymmetry < 1.0:
-        raise ValueError(
-            f"asymmetry={asymmetry!r} is outside (0, 1): use 0.5 for the ordinary squared error, "
-            "more (e.g. 0.6) to penalize over-estimation more, less to penalize under-estimation more."
-        )
-    return float(asymmetry)
-
-
-def asymmetric_td_loss(residual: th.Tensor, asymmetry: float) -> th.Tensor:
+def asymmetric_td_loss(residual: th.Tensor, asymmetry: float | th.Tensor) -> th.Tensor:
     """
     Per-sample alpha-asymmetric squared TD error of thesis section 3.4, scaled by 2:
 
@@ -24,14 +14,14 @@ def asymmetric_td_loss(residual: th.Tensor, asymmetry: float) -> th.Tensor:
     so that ``asymmetry=0.5`` is exactly ``d^2``. Larger alpha penalizes over-estimation (d > 0) more.
 
     :param residual: TD residual ``d = Q(s, a) - y``, any shape
-    :param asymmetry: alpha in (0, 1)
+    :param asymmetry: alpha in (0, 1), a number or a 0-d tensor (``asymmetry="auto"`` changes it during training)
     :return: the loss of each element, same shape as ``residual``
     """
     weight = th.where(residual > 0, 2.0 * asymmetry, 2.0 * (1.0 - asymmetry))
     return weight * residual.square()
 
 
-def ensemble_critic_loss(current_q: th.Tensor, target_q: th.Tensor, asymmetry: float) -> th.Tensor:
+def ensemble_critic_loss(current_q: th.Tensor, target_q: th.Tensor, asymmetry: float | th.Tensor) -> th.Tensor:
     """
     Critic loss of an ensemble: the mean over the batch of :func:`asymmetric_td_loss`, summed over critics
     (with alpha = 0.5 this is TD3's ``sum_i mse(Q_i, y)``).

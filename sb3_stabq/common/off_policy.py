@@ -2,7 +2,8 @@
 
 - the training loop: ``train`` samples the buffer and runs the subclass's ``_gradient_step`` (all the update's
   tensor work, one function), eager or compiled (``compile_update``, see ``sb3_stabq.common.compile``);
-- the critic update: TD target from the (target) critic ensemble's minimum, the asymmetric TD loss;
+- the critic update: TD target from the (target) critic ensemble's minimum, the asymmetric TD loss, whose alpha
+  ``asymmetry="auto"`` adjusts during training (``sb3_stabq.common.asymmetry``);
 - the optimizer steps: Adam's formula on the optimizers' own state (``sb3_stabq.common.optim``);
 - the target critic: an EMA with rate ``tau``, or none at all when ``tau == 1`` (the online critic under
   ``no_grad`` gives the target);
@@ -24,14 +25,16 @@ from collections import defaultdict
 from collections.abc import Callable
 from typing import Any, ClassVar, Literal, TypeVar
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.save_util import open_path
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples
-from stable_baselines3.common.utils import get_parameters_by_name
+from stable_baselines3.common.utils import get_parameters_by_name, obs_as_tensor
 
+from sb3_stabq.common import asymmetry as auto_asymmetry
 from sb3_stabq.common.compile import (
     AUTO_COMPILE_MIN_STEPS,
     CompileUpdate,
@@ -40,7 +43,7 @@ from sb3_stabq.common.compile import (
     is_compile_error,
 )
 from sb3_stabq.common.critics import EnsembleCritic
-from sb3_stabq.common.losses import check_asymmetry, ensemble_critic_loss, twin_min_td_target
+from sb3_stabq.common.losses import ensemble_critic_loss, twin_min_td_target
 from sb3_stabq.common.optim import TensorState, adam_state, adam_step, hyperparameters, supports_tensor_step
 from sb3_stabq.common.policies import EnsembleCriticPolicy
 
@@ -101,7 +104,9 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     actions, calls :meth:`_critic_step`, updates its actor with :meth:`_optimizer_step` and calls
     :meth:`_update_target`, and returns its statistics. With ``compile_update`` that one function is compiled.
 
-    :param asymmetry: alpha of the asymmetric critic loss (SPEC 3.2), in (0, 1); 0.5 is the squared error
+    :param asymmetry: alpha of the asymmetric critic loss (SPEC 3.2), in (0, 1); 0.5 is the squared error.
+        ``"auto"`` / ``"auto_<alpha>"``: adjusted during training from 0.5 / ``<alpha>`` (see
+        :meth:`_adjust_asymmetry`); the current value is the tensor ``asymmetry_tensor``, saved with the model
     :param on_non_finite: ``"raise"`` stops training with :class:`NonFiniteLossError` naming the timestep;
         ``"skip"`` skips that update and counts it in ``train/skipped_updates``. Either way no parameter is
         updated with a non-finite loss.
@@ -120,11 +125,13 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
 
     # Statistics of _gradient_step that are losses: an optimizer step skips itself where they are not finite.
     _guarded_losses: ClassVar[dict[str, str]] = {"critic_loss": "critic loss", "actor_loss": "actor loss"}
+    # asymmetry="auto" compares Q with observed returns: it needs Q to value the returns alone (no entropy bonus).
+    _supports_auto_asymmetry: ClassVar[bool] = True
 
     def __init__(
         self,
         *args: Any,
-        asymmetry: float = 0.5,
+        asymmetry: float | str = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
         compile_update: CompileUpdate = "auto",
         **kwargs: Any,
@@ -135,9 +142,18 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         self.on_non_finite = on_non_finite
         self.compile_update = compile_update
         self.skipped_updates = 0
+        self._next_asymmetry_update = 0  # asymmetry="auto": the step of the next adjustment (0: not yet scheduled)
+        self._q_bias = float("nan")
 
     def _setup_model(self) -> None:
-        self.asymmetry = check_asymmetry(self.asymmetry)
+        initial_asymmetry, self._auto_asymmetry = auto_asymmetry.parse_asymmetry(self.asymmetry)
+        if self._auto_asymmetry and not self._supports_auto_asymmetry:
+            raise ValueError(
+                f"asymmetry={self.asymmetry!r}: {type(self).__name__}'s soft Q-values include the entropy bonus, which "
+                "the observed returns that 'auto' calibrates against do not; pass a fixed alpha, or use TD2GN / AQL."
+            )
+        if not self._auto_asymmetry:
+            self.asymmetry = initial_asymmetry
         if not 0.0 <= self.tau <= 1.0:
             raise ValueError(
                 f"tau={self.tau!r} must be in [0, 1]: 0.005 is the usual EMA rate, 1.0 means no target network, "
@@ -169,6 +185,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         )
         self._reset_update_state()
         self._use_compiled = self.compile_update in (True, "cuda-graphs")
+        # alpha as a tensor: the compiled update reads it as an input, so that changing it does not recompile
+        self.asymmetry_tensor = th.tensor(initial_asymmetry, device=self.device)
 
     def _reset_update_state(self) -> None:
         """Forget the optimizer-state views and the compiled step (after loading, which replaces the state)."""
@@ -235,6 +253,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             self._use_compiled = self.compile_update in (True, "cuda-graphs")
 
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
+        if self._auto_asymmetry:
+            self._adjust_asymmetry()
         self.policy.set_training_mode(True)
         optimizers = self._optimizers()
         self._update_learning_rate(optimizers)
@@ -280,8 +300,72 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
                 data.rewards, data.dones, discounts, target_critic(data.next_observations, next_actions)
             )
         current_q = self.critic(data.observations, data.actions)
-        loss = ensemble_critic_loss(current_q, target_q, self.asymmetry)
+        alpha = self.asymmetry_tensor if self._auto_asymmetry else self.asymmetry
+        loss = ensemble_critic_loss(current_q, target_q, alpha)  # type: ignore[arg-type]  # a float unless "auto"
         return self._optimizer_step(self.critic.optimizer, loss, lr), current_q.detach().mean()
+
+    def _adjust_asymmetry(self) -> None:
+        """
+        ``asymmetry="auto"``: every ``UPDATE_EVERY`` steps (from ``WARMUP_STEPS`` after ``learning_starts``), move
+        alpha by the relative bias of the critic against the discounted returns observed in the newest rows of the
+        replay buffer (``sb3_stabq.common.asymmetry``; over-estimation raises alpha). Logs ``train/asymmetry`` and
+        ``train/q_bias``.
+        """
+        if self._next_asymmetry_update == 0:
+            self._next_asymmetry_update = self.learning_starts + auto_asymmetry.WARMUP_STEPS
+        if self.num_timesteps >= self._next_asymmetry_update:
+            self._next_asymmetry_update = self.num_timesteps + auto_asymmetry.UPDATE_EVERY
+            points = self._monte_carlo_points()
+            if points is not None:
+                observations, actions, returns = points
+                self.policy.set_training_mode(False)
+                with th.no_grad():
+                    q_values = self.critic(observations, actions).amin(dim=0).squeeze(-1)
+                self._q_bias = auto_asymmetry.relative_q_bias(q_values, returns)
+                alpha = auto_asymmetry.asymmetry_step(float(self.asymmetry_tensor), self._q_bias)
+                self.asymmetry_tensor.fill_(alpha)
+        self.logger.record("train/asymmetry", float(self.asymmetry_tensor))
+        if math.isfinite(self._q_bias):
+            self.logger.record("train/q_bias", self._q_bias)
+
+    def _monte_carlo_points(self) -> tuple[Any, th.Tensor, th.Tensor] | None:
+        """Observations, actions and observed discounted returns of up to ``MAX_POINTS`` steps of the newest finished
+        episodes in the replay buffer (``None`` if there are none yet)."""
+        buffer = self.replay_buffer
+        assert buffer is not None
+        filled = buffer.buffer_size if buffer.full else buffer.pos
+        count = min(filled, auto_asymmetry.WINDOW)
+        rows = (buffer.pos - count + np.arange(count)) % buffer.buffer_size
+        dones, timeouts = buffer.dones[rows], buffer.timeouts[rows] * buffer.dones[rows]
+        tail_values = np.zeros(dones.shape)
+        truncated = np.nonzero(timeouts)
+        if len(truncated[0]):  # bootstrap a time limit's tail: min_i Q_target(s_T, pi(s_T))
+            next_rows = rows[truncated[0]]
+            if buffer.optimize_memory_usage:
+                next_observations = _take(buffer.observations, (next_rows + 1) % buffer.buffer_size, truncated[1])
+            else:
+                next_observations = _take(buffer.next_observations, next_rows, truncated[1])  # type: ignore[attr-defined]
+            next_observations = self._as_tensor(buffer._normalize_obs(next_observations, self._vec_normalize_env))
+            target_critic = self.critic if self.critic_target is None else self.critic_target
+            self.policy.set_training_mode(False)
+            with th.no_grad():
+                values = target_critic(next_observations, self.actor(next_observations)).amin(dim=0).squeeze(-1)
+            tail_values[truncated] = values.cpu().numpy()
+        rewards = buffer._normalize_reward(buffer.rewards[rows], self._vec_normalize_env)
+        horizon = auto_asymmetry.tail_horizon(self.gamma)
+        returns, eligible = auto_asymmetry.monte_carlo_returns(rewards, dones, timeouts, tail_values, self.gamma, horizon)
+        steps, envs = np.nonzero(eligible)
+        if len(steps) == 0:
+            return None
+        pick = np.linspace(0, len(steps) - 1, min(auto_asymmetry.MAX_POINTS, len(steps))).round().astype(int)
+        steps, envs = steps[pick], envs[pick]
+        observations = _take(buffer.observations, rows[steps], envs)
+        observations = self._as_tensor(buffer._normalize_obs(observations, self._vec_normalize_env))
+        actions = th.as_tensor(buffer.actions[rows[steps], envs], device=self.device)
+        return observations, actions, th.as_tensor(returns[steps, envs], dtype=th.float32, device=self.device)
+
+    def _as_tensor(self, observations: Any) -> Any:
+        return obs_as_tensor(observations, self.device)  # type: ignore[arg-type]
 
     def _optimizer_step(self, optimizer: th.optim.Optimizer, loss: th.Tensor, lr: th.Tensor) -> th.Tensor:
         """
@@ -420,6 +504,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             "_compiled_step",
             "_lr_tensor",
             "_use_compiled",
+            "_auto_asymmetry",
+            "asymmetry_tensor",  # saved as a torch variable
         ]
 
     def set_parameters(self, *args: Any, **kwargs: Any) -> None:
@@ -427,4 +513,11 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         self._reset_update_state()  # loading replaced the optimizers' state tensors
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        return ["policy", "actor.optimizer", "critic.optimizer"], []
+        return ["policy", "actor.optimizer", "critic.optimizer"], ["asymmetry_tensor"]
+
+
+def _take(array: np.ndarray | dict[str, np.ndarray], rows: np.ndarray, envs: np.ndarray) -> Any:
+    """``array[rows, envs]`` of a buffer's storage, for each key of a Dict observation."""
+    if isinstance(array, dict):
+        return {key: value[rows, envs] for key, value in array.items()}
+    return array[rows, envs]

@@ -39,7 +39,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 from stable_baselines3.common.logger import CSVOutputFormat
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.save_util import load_from_zip_file
+from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_stabq.common.checkpoint import Checkpoint, CheckpointStore
@@ -55,6 +55,8 @@ MODEL_STATE = (
     "ep_success_buffer",
     "action_noise",
     "skipped_updates",
+    "_next_asymmetry_update",
+    "_q_bias",
 )
 EVAL_STATE = (
     "evaluations_results",
@@ -298,10 +300,12 @@ class ResumableTraining(BaseCallback):
         """Load ``checkpoint`` into the model, its buffer, the callbacks, the environments and the files."""
         model = self.model
         model.set_parameters(str(checkpoint.path / "model.zip"), exact_match=True, device=model.device)
-        data, _, _ = load_from_zip_file(checkpoint.path / "model.zip", device=model.device)
+        data, _, variables = load_from_zip_file(checkpoint.path / "model.zip", device=model.device)
         for name in MODEL_STATE:
             if data is not None and name in data:
                 setattr(model, name, data[name])
+        for name, value in (variables or {}).items():  # asymmetry_tensor, SAC's log_ent_coef: not in set_parameters
+            recursive_setattr(model, f"{name}.data", value.data)
         with open(checkpoint.path / "state.pkl", "rb") as file:
             state = pickle.load(file)
         buffer = getattr(model, "replay_buffer", None)

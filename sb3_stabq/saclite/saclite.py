@@ -56,7 +56,8 @@ class SACLite(EnsembleCriticAlgorithm):
         or a fixed float (the thesis uses 1e-7 on DMC)
     :param target_entropy: target of the automatic tuning; ``"auto"`` is ``-dim(A)``
     :param inference_coef: weight of the maximum-likelihood loss of VQL's inference network q(z|a,s)
-    :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error
+    :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error (``"auto"`` is for
+        TD2GN and AQL: it calibrates Q against observed returns, which hold no entropy bonus)
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
     :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
         ``learn()`` call of at least 20k training steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
@@ -70,6 +71,7 @@ class SACLite(EnsembleCriticAlgorithm):
     :param _init_setup_model: whether to build the networks now
     """
 
+    _supports_auto_asymmetry = False  # its soft Q includes the entropy bonus, which observed returns do not
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MlpPolicy,
         "CNFPolicy": CNFPolicy,
@@ -104,7 +106,7 @@ class SACLite(EnsembleCriticAlgorithm):
         ent_coef: str | float = "auto",
         target_entropy: str | float = "auto",
         inference_coef: float = 1.0,
-        asymmetry: float = 0.5,
+        asymmetry: float | str = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
         compile_update: CompileUpdate = "auto",
         stats_window_size: int = 100,

@@ -60,7 +60,9 @@ class TD2GN(EnsembleCriticAlgorithm):
     :param target_policy_noise: std of the noise on the target action
     :param target_noise_clip: clip of the target and actor-update noise
     :param actor_noise: std of the noise on the action of the actor loss (0: plain deterministic policy gradient)
-    :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error
+    :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error. ``"auto"`` adjusts it
+        during training from 0.5 (``"auto_0.6"``: from 0.6) by the critic's bias against the returns observed in the
+        replay buffer (``sb3_stabq.common.asymmetry``), logged as ``train/asymmetry`` and ``train/q_bias``
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
     :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
         ``learn()`` call of at least 20k training steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
@@ -103,7 +105,7 @@ class TD2GN(EnsembleCriticAlgorithm):
         target_policy_noise: float = 0.2,
         target_noise_clip: float = 0.3,
         actor_noise: float = 0.2,
-        asymmetry: float = 0.5,
+        asymmetry: float | str = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
         compile_update: CompileUpdate = "auto",
         stats_window_size: int = 100,
