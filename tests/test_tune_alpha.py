@@ -125,7 +125,7 @@ def test_report_numbers_equal_their_formulas(tmp_path):
         (["--alphas", "0.2,1.0"], "must lie in"),
         (["--alphas", "0,0.5"], "must lie in"),
         (["--alphas", "0.2,x"], "comma-separated numbers"),
-        (["--env", "CartPole-v1"], "has no entry for CartPole-v1"),
+        (["--env", "CartPole-v1"], "has a Discrete action space"),
         (["--storage", "postgresql://nobody@127.0.0.1:9/none"], "cannot be opened"),
         (["--sampler", "tpe"], "needs --n-trials"),
     ],

@@ -224,3 +224,19 @@ def test_a_continuous_env_without_an_entry_says_how_to_add_one(tmp_path):
     stderr = failing_train("td2gn", "MountainCarContinuous-v0", tmp_path)
     assert "Hyperparameters not found for td2gn-MountainCarContinuous-v0" in stderr
     assert "add an entry for MountainCarContinuous-v0" in stderr
+
+
+@pytest.mark.parametrize("algo", ["td2gn", "aql", "saclite"])
+def test_an_environment_without_an_entry_trains_from_the_default_entry(algo, tmp_path):
+    """MountainCarContinuous-v0 has no entry in our YAML files: the zoo uses their `default` (the thesis' one
+    configuration); a Discrete action space is still refused."""
+    train = [sys.executable, "-m", "sb3_stabq.zoo", "train", "--algo", algo, "-n", "300", "-f", str(tmp_path)]
+    finished = subprocess.run(
+        [*train, "--env", "MountainCarContinuous-v0", "-params", "learning_starts:100", "--eval-freq", "-1"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert finished.returncode == 0, finished.stderr[-2000:]
+    assert "Using 'default' hyperparameters" in finished.stdout
+    assert (tmp_path / algo / "MountainCarContinuous-v0_1" / "MountainCarContinuous-v0.zip").exists()
+    refused = subprocess.run([*train, "--env", "CartPole-v1"], capture_output=True, text=True, timeout=600)
+    assert refused.returncode != 0 and "Box" in refused.stderr

@@ -103,7 +103,8 @@ class _ZooProcesses:
 
 
 def zoo_hyperparams_entry(algo: str, env: str) -> dict[str, Any] | None:
-    """The zoo YAML entry ``rl_zoo3 train --algo ALGO --env ENV`` reads (ours for our algorithms), or ``None``."""
+    """The zoo YAML entry ``rl_zoo3 train --algo ALGO --env ENV`` reads (ours for our algorithms; the file's
+    ``default`` entry for an environment without one), or ``None``."""
     import rl_zoo3
 
     from sb3_stabq.zoo import ZOO_ALGOS, hyperparams_file
@@ -112,7 +113,7 @@ def zoo_hyperparams_entry(algo: str, env: str) -> dict[str, Any] | None:
     if not path.exists():
         return None
     entries = yaml.load(path.read_text(), Loader=yaml.UnsafeLoader) or {}
-    return entries.get(env)
+    return entries.get(env, entries.get("default"))  # the zoo falls back to a `default` entry too
 
 
 def check_runnable(suite: Suite) -> None:

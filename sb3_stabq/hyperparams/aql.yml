@@ -21,6 +21,16 @@ thesis-defaults: &thesis
 
 # asymmetry (alpha) comes from thesis table 3.1 where it reports the task; 0.5 (the symmetric loss) elsewhere,
 # to be tuned: rl_zoo3 train --algo aql --env ENV -optimize (see README).
+# Any environment without an entry of its own (the zoo reads `default`): the thesis' one configuration for every
+# task, at its MuJoCo/DMC/Box2D budget of 1e6 steps. Box action spaces only; a discrete one is refused.
+# AQL's default alpha is 0.5, the symmetric loss (DDPG-GN): table 3.1's best or near-best column on MuJoCo and
+# Box2D (HalfCheetah-v4 10300 at 0.5); DMC tasks of larger action dimension want more (tune-alpha, or 'auto').
+default:
+  <<: *thesis
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  asymmetry: 0.5
+
 # quick check: solves Pendulum within about 1e4 steps (alpha 0.6, as in tests/test_learning.py)
 Pendulum-v1:
   <<: *thesis

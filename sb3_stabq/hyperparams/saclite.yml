@@ -17,6 +17,13 @@ thesis-defaults: &thesis
   target_entropy: 'auto'
   policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm=None)"
 
+# Any environment without an entry of its own (the zoo reads `default`): the thesis' one configuration for every
+# task, at its MuJoCo/DMC/Box2D budget of 1e6 steps. Box action spaces only; a discrete one is refused.
+default:
+  <<: *thesis
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+
 # ent_coef 'auto' (thesis ch. 2 uses automatic tuning unless stated; table 2.3 also reports a fixed 1e-7).
 # quick check: solves Pendulum within about 1e4 steps
 Pendulum-v1:

@@ -19,6 +19,13 @@ thesis-defaults: &thesis
   actor_noise: 0.2
   policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm=None)"
 
+# Any environment without an entry of its own (the zoo reads `default`): the thesis' one configuration for every
+# task, at its MuJoCo/DMC/Box2D budget of 1e6 steps. Box action spaces only; a discrete one is refused.
+default:
+  <<: *thesis
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+
 # quick check: solves Pendulum within about 1e4 steps
 Pendulum-v1:
   <<: *thesis

@@ -288,6 +288,7 @@ def tune(args: argparse.Namespace) -> Any:
             f"hyperparams/{args.algo}.yml has no entry for {args.env}: add one (its other hyperparameters are the ones "
             "tune-alpha keeps fixed), or pick an environment that has one."
         )
+    _check_box_actions(args.env)
     args.results = args.results or f"results/tune-alpha/{args.study_name}"
     study = _create_or_load(args)
     objective = AlphaObjective(args)
@@ -312,6 +313,24 @@ def tune(args: argparse.Namespace) -> Any:
     finally:
         signal.signal(signal.SIGTERM, previous)
     return study
+
+
+def _check_box_actions(env_id: str) -> None:
+    """Alpha is a critic loss of continuous control: refuse an environment without a Box action space up front."""
+    import gymnasium as gym
+
+    try:
+        env = gym.make(env_id)
+    except gym.error.Error as error:
+        raise TuneAlphaError(f"--env {env_id}: {error}") from error
+    try:
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise TuneAlphaError(
+                f"--env {env_id} has a {type(env.action_space).__name__} action space; TD2GN, AQL and SACLite need a "
+                "Box (continuous) one: pick a continuous-control environment."
+            )
+    finally:
+        env.close()
 
 
 def _requeue_unfinished_grid(study: Any) -> None:
