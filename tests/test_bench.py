@@ -90,11 +90,11 @@ def test_committed_suites_parse():
         check_runnable(suite)  # every env registered, every (algo, env) has a zoo YAML entry
 
 
-def fake_results(tmp_path, finals, q=None):
+def fake_results(tmp_path, finals, q=None, **changes):
     """A results folder as the runner writes it, with known final scores (label -> one score per seed)."""
+    algorithms = {label: {"algo": "td2gn"} for label in finals}
     suite = parse_suite(
-        suite_text(seeds=len(next(iter(finals.values()))), algorithms={label: {"algo": "td2gn"} for label in finals}),
-        str(tmp_path / "suite.yml"),
+        suite_text(seeds=len(next(iter(finals.values()))), algorithms=algorithms, **changes), str(tmp_path / "suite.yml")
     )
     (tmp_path / "suite.yml").write_text(suite.source)
     for run in suite.runs():
@@ -135,6 +135,16 @@ def test_report_writes_tables_and_plots(tmp_path):
     assert "Q over-estimation" in summary and "| Pendulum-v1 | 20.00 [" in summary
     for image in ("learning_curves.png", "final_scores.png", "q_overestimation.png"):
         assert (tmp_path / image).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_report_flags_scores_outside_the_suites_bounds(tmp_path):
+    fake_results(tmp_path, {"A": [0.0, 1.0, 2.0]}, score_bounds={"Pendulum-v1": [0.0, 1.5]})
+    with pytest.warns(RuntimeWarning, match=r"Pendulum-v1 \(0 to 2\) leave the suite's score_bounds \[0, 1.5\]"):
+        summary = write_report(tmp_path, reps=200).read_text()
+    assert "**Warning: the final scores on Pendulum-v1" in summary
+    (tmp_path / "inside").mkdir()
+    fake_results(tmp_path / "inside", {"A": [0.0, 1.0, 2.0]}, score_bounds={"Pendulum-v1": [0.0, 2.0]})
+    assert "Warning" not in write_report(tmp_path / "inside", reps=200).read_text()
 
 
 def test_report_of_an_empty_folder_says_so(tmp_path):

@@ -11,10 +11,12 @@ seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10}
 hyperparams: {learning_starts: 1000}
 q_overestimation: {eval_freq: 10000, n_eval_episodes: 3}
+# Return of one episode is (||s0|| - ||s_1000||) / sqrt(n): at most about 1 (reach the origin), 0 standing still,
+# at least -1000 (full speed away: ||s_1000|| <= ||s0|| + 1000 sqrt(n)). The bounds hold every possible score.
 score_bounds:
-  Navigation2D-v0: [0.0, 1.0]
-  Navigation10D-v0: [0.0, 1.0]
-  Navigation50D-v0: [0.0, 1.0]
+  Navigation2D-v0: [-1000.0, 1.0]
+  Navigation10D-v0: [-1000.0, 1.0]
+  Navigation50D-v0: [-1000.0, 1.0]
 algorithms:
   TD2: {algo: td2gn, hyperparams: {policy_kwargs: "dict(critic_norm=None)"}}
   TD2-LN: {algo: td2gn, hyperparams: {policy_kwargs: "dict(critic_norm='layer')"}}

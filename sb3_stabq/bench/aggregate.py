@@ -91,6 +91,19 @@ def normalize(suite: Suite, curves: dict[tuple[str, str], Curves], env: str, sco
     return (scores - low) / (high - low) if high > low else np.zeros_like(scores)
 
 
+def scores_outside_bounds(suite: Suite, curves: dict[tuple[str, str], Curves]) -> dict[str, tuple[float, float]]:
+    """Environments whose final scores leave the suite's ``score_bounds``: env -> (lowest, highest) final score.
+    Their normalized scores leave [0, 1], so the normalized row cannot be read as a fraction of the range."""
+    outside = {}
+    for env, (low, high) in suite.score_bounds.items():
+        finals = [c.scores[:, -1] for (_, e), c in curves.items() if e == env]
+        if finals:
+            values = np.concatenate(finals)
+            if values.min() < low or values.max() > high:
+                outside[env] = (float(values.min()), float(values.max()))
+    return outside
+
+
 def _cell(point: float, low: float, high: float, best: bool) -> str:
     text = f"{point:.2f} [{low:.2f}, {high:.2f}]"
     return f"**{text}**" if best else text
@@ -245,6 +258,15 @@ def write_report(results: str | Path, reps: int = 2000) -> Path:
         table,
         "",
     ]
+    for env, (lowest, highest) in scores_outside_bounds(suite, curves).items():
+        low, high = suite.score_bounds[env]
+        warning = (
+            f"**Warning: the final scores on {env} ({lowest:.4g} to {highest:.4g}) leave the suite's score_bounds "
+            f"[{low:g}, {high:g}]**: their normalized scores leave [0, 1], and the normalized row is not a fraction of "
+            "the range. Give the suite bounds that contain every possible score (e.g. the worst and best returns)."
+        )
+        warnings.warn(warning.replace("**", ""), RuntimeWarning, stacklevel=2)
+        lines += [warning, ""]
     if plot_curves(suite, curves, results / "learning_curves.png", "score"):
         lines += ["![learning curves](learning_curves.png)", ""]
     plot_final_scores(estimates, results / "final_scores.png")
