@@ -3,7 +3,7 @@
 ``sb3-stabq demo`` trains an agent briefly and prints its evaluated return; ``sb3-stabq bench SUITE.yml`` runs a
 benchmark suite (``zoo_configs/``) as RL Zoo training runs and writes its report; ``sb3-stabq report RESULTS``
 rewrites the report of a results folder; ``sb3-stabq tune-alpha`` runs (or reports) an Optuna study of the
-asymmetry alone, several seeds per trial (``sb3_stabq.zoo.tune_alpha``).
+asymmetry alone, several seeds per trial (``sb3_stabq.bench.tune_alpha``).
 """
 
 from __future__ import annotations
@@ -120,13 +120,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     tune_parser = commands.add_parser(
         "tune-alpha", help="an Optuna study of alpha alone (other hyperparameters from the zoo YAML), K seeds per trial"
     )
-    from sb3_stabq.zoo.tune_alpha import add_arguments
+    from sb3_stabq.bench.tune_alpha import add_arguments
 
     add_arguments(tune_parser)
     args = parser.parse_args(argv)
     if args.command == "tune-alpha":
-        from sb3_stabq.zoo.tune_alpha import TuneAlphaError
-        from sb3_stabq.zoo.tune_alpha import main as tune_alpha
+        from sb3_stabq.bench.tune_alpha import TuneAlphaError
+        from sb3_stabq.bench.tune_alpha import main as tune_alpha
 
         try:
             tune_alpha(args)

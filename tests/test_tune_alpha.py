@@ -12,8 +12,8 @@ import pytest
 import scipy.stats
 from postgres import postgres_server, server_binaries
 
+from sb3_stabq.bench.tune_alpha import TuneAlphaError, alpha_scores, parse_alphas, report_rows
 from sb3_stabq.cli import main as cli_main
-from sb3_stabq.zoo.tune_alpha import TuneAlphaError, alpha_scores, parse_alphas, report_rows
 
 GRID = "0.3,0.6,0.9"
 # Pendulum's AQL entry learns from step 1000: these runs only collect, which is all the bookkeeping needs.

@@ -207,9 +207,9 @@ def test_zoo_start_up_is_quiet_and_registers_the_optional_environments():
     assert "DISPLAY" not in result.stderr and "Adroit" not in result.stderr, result.stderr
 
 
-def failing_train(algo: str, env: str, cwd: Path) -> str:
+def failing_train(algo: str, env: str, cwd: Path, *more: str) -> str:
     """``rl_zoo3 train`` that must fail; its standard error."""
-    command = [RL_ZOO3, "train", "--algo", algo, "--env", env, "-n", "10", "--log-folder", "logs"]
+    command = [RL_ZOO3, "train", "--algo", algo, "--env", env, "-n", "10", "--log-folder", "logs", *more]
     result = subprocess.run(command, cwd=cwd, env=QUIET, capture_output=True, text=True, timeout=120)
     assert result.returncode != 0
     return result.stderr
@@ -220,10 +220,11 @@ def test_a_discrete_action_env_gets_a_message_that_says_so(tmp_path):
     assert "td2gn needs a continuous (Box) action space, and CartPole-v1 has Discrete(2)" in stderr
 
 
-def test_a_continuous_env_without_an_entry_says_how_to_add_one(tmp_path):
-    stderr = failing_train("td2gn", "MountainCarContinuous-v0", tmp_path)
+def test_a_yaml_without_the_env_or_a_default_says_how_to_add_one(tmp_path):
+    (tmp_path / "own.yml").write_text("Pendulum-v1:\n  n_timesteps: 100\n  policy: 'MlpPolicy'\n")
+    stderr = failing_train("td2gn", "MountainCarContinuous-v0", tmp_path, "--conf-file", "own.yml")
     assert "Hyperparameters not found for td2gn-MountainCarContinuous-v0" in stderr
-    assert "add an entry for MountainCarContinuous-v0" in stderr
+    assert "add an entry for MountainCarContinuous-v0 (or a `default` one)" in stderr
 
 
 @pytest.mark.parametrize("algo", ["td2gn", "aql", "saclite"])
@@ -240,3 +241,15 @@ def test_an_environment_without_an_entry_trains_from_the_default_entry(algo, tmp
     assert (tmp_path / algo / "MountainCarContinuous-v0_1" / "MountainCarContinuous-v0.zip").exists()
     refused = subprocess.run([*train, "--env", "CartPole-v1"], capture_output=True, text=True, timeout=600)
     assert refused.returncode != 0 and "Box" in refused.stderr
+
+
+def test_the_zoo_package_does_not_import_the_bench_package():
+    """bench/ (suites, tune-alpha) builds on zoo/ (registration, samplers); the arrows go one way."""
+    import ast
+
+    folder = Path(__file__).parents[1] / "sb3_stabq" / "zoo"
+    for path in folder.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            names += [alias.name for alias in node.names] if isinstance(node, ast.Import) else []
+            assert not any(name.startswith("sb3_stabq.bench") for name in names), f"{path.name} imports {names}"

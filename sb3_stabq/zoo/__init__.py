@@ -69,18 +69,15 @@ def _use_our_hyperparams_by_default(manager_class: Any) -> None:
 
 def _explain_missing_hyperparameters(manager_class: Any) -> None:
     """
-    The zoo says only "Hyperparameters not found" for an environment without an entry; for our algorithms,
-    say when the environment cannot work at all (a discrete action space) and otherwise how to add an entry.
+    For our algorithms: refuse an environment that cannot work at all (a discrete action space; our YAML files'
+    ``default`` entry would otherwise take it), and where a YAML file has neither an entry for the environment nor a
+    ``default`` one (the zoo says only "Hyperparameters not found"), say how to add one.
     """
     original = manager_class.read_hyperparameters
 
     @functools.wraps(original)
     def read_hyperparameters(self: Any) -> Any:
-        try:
-            return original(self)
-        except ValueError as error:
-            if self.algo not in ZOO_ALGOS or "Hyperparameters not found" not in str(error):
-                raise
+        if self.algo in ZOO_ALGOS:
             import gymnasium as gym
 
             action_space = gym.make(self.env_name.gym_id).action_space
@@ -88,10 +85,15 @@ def _explain_missing_hyperparameters(manager_class: Any) -> None:
                 raise ValueError(
                     f"{self.algo} needs a continuous (Box) action space, and {self.env_name.gym_id} has {action_space}: "
                     "use an environment with continuous actions, or an algorithm for discrete ones (e.g. --algo dqn)."
-                ) from error
+                )
+        try:
+            return original(self)
+        except ValueError as error:
+            if self.algo not in ZOO_ALGOS or "Hyperparameters not found" not in str(error):
+                raise
             raise ValueError(
-                f"{error}: add an entry for {self.env_name.gym_id} to that file (see the thesis' entries in it), "
-                "or pass --conf-file FILE or --hyperparams KEY:VALUE ..."
+                f"{error}: add an entry for {self.env_name.gym_id} (or a `default` one) to that file (see the thesis' "
+                "entries in sb3_stabq/hyperparams), or pass --conf-file FILE or --hyperparams KEY:VALUE ..."
             ) from error
 
     manager_class.read_hyperparameters = read_hyperparameters
