@@ -8,11 +8,12 @@ time limit). Interleaved rounds, medians.
 from __future__ import annotations
 
 import argparse
-import platform
 import time
+from pathlib import Path
 
 import numpy as np
 import torch as th
+from contenders import machine, write_report
 from stable_baselines3.common.logger import configure
 
 from sb3_stabq import TD2GN
@@ -38,23 +39,17 @@ def main() -> None:
         model.train(gradient_steps=1000, batch_size=256)
         steps.append(time.perf_counter() - start)
     adjust_ms, steps_ms = 1000 * float(np.median(adjust)), 1000 * float(np.median(steps))
-    text = "\n".join(
-        [
-            '# What `asymmetry="auto"` costs (TD2GN, HalfCheetah-v4, eager update, one thread)',
-            "",
-            f"Command: `python benchmarks/auto_asymmetry_cost.py --output {args.output}`; {args.rounds} interleaved rounds,"
-            f" medians; {platform.processor() or platform.machine()}, torch {th.__version__}.",
-            "",
-            "| one adjustment (every 1000 steps) | 1000 gradient steps | ratio |",
-            "|---|---|---|",
-            f"| {adjust_ms:.1f} ms | {steps_ms:.0f} ms | {adjust_ms / steps_ms:.4f} |",
-            "",
-        ]
-    )
-    if args.output:
-        with open(args.output, "w") as file:
-            file.write(text)
-    print(text)
+    lines = [
+        '# What `asymmetry="auto"` costs (TD2GN, HalfCheetah-v4, eager update, one thread)',
+        "",
+        f"Command: `python benchmarks/auto_asymmetry_cost.py --output {args.output}`; {args.rounds} interleaved rounds,"
+        f" medians; {machine()}.",
+        "",
+        "| one adjustment (every 1000 steps) | 1000 gradient steps | ratio |",
+        "|---|---|---|",
+        f"| {adjust_ms:.1f} ms | {steps_ms:.0f} ms | {adjust_ms / steps_ms:.4f} |",
+    ]
+    write_report(lines, Path(args.output) if args.output else None)
 
 
 if __name__ == "__main__":

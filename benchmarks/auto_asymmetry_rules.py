@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import platform
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch as th
+from contenders import machine, write_report
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_stabq import TD2GN
@@ -99,7 +100,7 @@ def main() -> None:
         '# `asymmetry="auto"`: two rules measured (Pendulum-v1, TD2GN)',
         "",
         f"Command: `python benchmarks/auto_asymmetry_rules.py --output {args.output}` (steps {args.steps}, seeds "
-        f"{args.seeds}); {platform.processor() or platform.machine()}, torch {th.__version__}, one thread.",
+        f"{args.seeds}); {machine()}, one thread.",
         "",
         "## 1. A known bias: alpha after the adjustments at 2.5k, 3.5k and 4.5k steps (from 0.5)",
         "",
@@ -122,11 +123,7 @@ def main() -> None:
         lines.append(f"| {rule} | {', '.join(f'{s:.0f}' for s in scores)} | {np.mean(scores):.0f} |")
         print(lines[-1], flush=True)
     lines += ["", f"Wall time: {math.ceil((time.time() - start) / 60)} min (the cores were shared with training runs)."]
-    text = "\n".join(lines) + "\n"
-    if args.output:
-        with open(args.output, "w") as file:
-            file.write(text)
-    print(text)
+    write_report(lines, Path(args.output) if args.output else None)
 
 
 if __name__ == "__main__":
