@@ -298,6 +298,22 @@ def assert_resumed_whole(run_dir, log, killed, n_timesteps=2000, eval_freq=400):
     return resumed[0]
 
 
+def test_checkpoint_freq_from_the_command_line(tmp_path, capsys):
+    from sb3_stabq.cli import main
+
+    suite = tmp_path / "suite.yml"
+    suite.write_text(suite_text(**RESUMABLE))
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", str(suite), "--results", str(tmp_path / "r"), "--dry-run", "--checkpoint-freq", "0"])
+    assert exit_info.value.code == 0 and "ResumableTraining" not in capsys.readouterr().out  # 0: no checkpoints
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", str(suite), "--results", str(tmp_path / "r"), "--dry-run", "--checkpoint-freq", "700"])
+    assert "'checkpoint_freq': 700" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", str(suite), "--results", str(tmp_path / "r"), "--checkpoint-freq", "-5"])
+    assert exit_info.value.code == 2 and "--checkpoint-freq must be a number of steps" in capsys.readouterr().err
+
+
 def test_a_sigkilled_run_resumes_with_exactly_its_budget(tmp_path):
     suite_file = tmp_path / "resumable.yml"
     suite_file.write_text(suite_text(**RESUMABLE))

@@ -128,6 +128,7 @@ def test_report_numbers_equal_their_formulas(tmp_path):
         (["--env", "CartPole-v1"], "has a Discrete action space"),
         (["--storage", "postgresql://nobody@127.0.0.1:9/none"], "cannot be opened"),
         (["--sampler", "tpe"], "needs --n-trials"),
+        (["--checkpoint-freq", "-1"], "--checkpoint-freq -1: use a number of steps, or 0"),
     ],
 )
 def test_bad_input_says_what_to_change(arguments, message, tmp_path, capsys):
