@@ -113,7 +113,8 @@ def open_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
             return RDBStorage(url, heartbeat_interval=heartbeat_s, grace_period=4 * heartbeat_s, **callbacks)
         except Exception as error:  # sqlalchemy's errors for a bad URL, a missing driver, a server that is not there
             # Workers starting together on a fresh database race to create Optuna's tables: the loser finds them made.
-            racing = "already exists" in str(error) or "UniqueViolation" in str(error) or "locked" in str(error)
+            # (PostgreSQL says UniqueViolation; SQLite "UNIQUE constraint failed", e.g. on alembic_version)
+            racing = any(sign in str(error) for sign in ("already exists", "UniqueViolation", "UNIQUE constraint", "locked"))
             if not racing or attempt == 9:
                 raise TuneAlphaError(
                     f"--storage {url!r} cannot be opened ({type(error).__name__}: {error}). Use sqlite:///PATH.db, a "
