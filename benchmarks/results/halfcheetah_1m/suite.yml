@@ -1,0 +1,30 @@
+# Thesis table 3.1 at its own budget (1M steps), and TD2GN at that budget (issue 22). 6 runs of about 2-2.5 hours each
+# on one core; checkpointed every 50k steps, so a run interrupted by the end of a session resumes where it stopped.
+#
+# References, written down before the runs:
+# - Thesis table 3.1, AQL alpha 0.5 on HalfCheetah-v4 after 1M steps: IQM over 12 seeds of 10 rollouts
+#   10300 +- 145 (standard error); thesis' mean +- 2 s.e. = [10010, 10590].
+# - RL Zoo, benchmark.md of DLR-RM/rl-baselines3-zoo (commit 0088472b8cb622732bdbc4aa3d0d0abde86c67ed; the zoo
+#   installed here is rl_zoo3 2.9.2, whose td3.yml HalfCheetah entry it trained with): td3 HalfCheetah-v3, 1M steps,
+#   9655.666 +- 969.916 (mean +- std over 150 evaluation episodes of one trained agent; v3, not v4: the same model
+#   on the older mujoco-py bindings).
+#
+# Score: a run's final score is the mean return of its 10 deterministic evaluation episodes at 1M steps; over the 3
+# seeds, the IQM and its 95% stratified-bootstrap interval as `sb3-stabq report` computes them (with 3 seeds the IQM
+# is their mean, and the interval is crude).
+#
+# Verdict rules, fixed before the first run:
+# 1. Table 3.1's cell (AQL, alpha 0.5): held if our interval overlaps [10010, 10590]; did not hold if it lies
+#    entirely below 10010; if it lies entirely above 10590, held (we did better than the thesis).
+# 2. TD2GN closes the gap to TD3 at 1M: held if TD2GN's interval reaches 9656 (the zoo's TD3 agent) or lies above
+#    it; did not hold if it lies entirely below 9656. The zoo's number is one agent on v3, so "held" reads as "on par
+#    with the zoo's agent", not as better than TD3.
+# 3. Context, not a verdict: TD2GN's IQM at 1e5 steps in these runs against mujoco_1e5's (5039 [4715, 5232], and
+#    TD3's 5586 [5434, 5682] there).
+name: halfcheetah_1m
+envs: [HalfCheetah-v4]
+seeds: 3
+budget: {n_timesteps: 1000000, eval_freq: 10000, eval_episodes: 10, checkpoint_freq: 50000}
+algorithms:
+  AQL-0.5: {algo: aql, hyperparams: {asymmetry: 0.5}}
+  TD2GN: {algo: td2gn}
