@@ -315,10 +315,10 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             self._next_asymmetry_update = self.learning_starts + auto_asymmetry.WARMUP_STEPS
         if self.num_timesteps >= self._next_asymmetry_update:
             self._next_asymmetry_update = self.num_timesteps + auto_asymmetry.UPDATE_EVERY
+            self.policy.set_training_mode(False)  # the critic and actor evaluate; train() sets training mode after
             points = self._monte_carlo_points()
             if points is not None:
                 observations, actions, returns = points
-                self.policy.set_training_mode(False)
                 with th.no_grad():
                     q_values = self.critic(observations, actions).amin(dim=0).squeeze(-1)
                 self._q_bias = auto_asymmetry.relative_q_bias(q_values, returns)
@@ -347,7 +347,6 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
                 next_observations = _take(buffer.next_observations, next_rows, truncated[1])  # type: ignore[attr-defined]
             next_observations = self._as_tensor(buffer._normalize_obs(next_observations, self._vec_normalize_env))
             target_critic = self.critic if self.critic_target is None else self.critic_target
-            self.policy.set_training_mode(False)
             with th.no_grad():
                 values = target_critic(next_observations, self.actor(next_observations)).amin(dim=0).squeeze(-1)
             tail_values[truncated] = values.cpu().numpy()
