@@ -117,6 +117,23 @@ def test_iqm_is_the_interquartile_mean():
     assert point == pytest.approx(1.5) and low <= point <= high and low < high
 
 
+def test_iqm_interval_is_the_stratified_bootstrap_whatever_the_global_random_state():
+    scores = np.random.default_rng(3).normal(size=(6, 3)) * np.array([1.0, 10.0, 100.0])
+    np.random.seed(1)
+    first = iqm_interval(scores, reps=3000)
+    np.random.seed(2)
+    assert iqm_interval(scores, reps=3000) == first  # rliable's StratifiedBootstrap fails this: it draws from np.random
+    rng = np.random.default_rng(123)  # the method written as loops: per task, resample the runs with replacement
+    resampled = [
+        stats.trim_mean(np.stack([scores[rng.integers(0, 6, 6), task] for task in range(3)], axis=1), 0.25, axis=None)
+        for _ in range(10000)
+    ]
+    low, high = np.percentile(resampled, [2.5, 97.5])
+    spread = np.ptp(resampled)
+    assert first[0] == pytest.approx(stats.trim_mean(scores, 0.25, axis=None))
+    assert first[1] == pytest.approx(low, abs=0.03 * spread) and first[2] == pytest.approx(high, abs=0.03 * spread)
+
+
 def test_table_holds_iqm_per_env_and_normalized(tmp_path):
     suite = fake_results(tmp_path, {"A": [0.0, 1.0, 2.0, 10.0], "B": [-5.0, -5.0, -5.0, -5.0]})
     curves = load_curves(suite, tmp_path)

@@ -1,4 +1,4 @@
-"""Aggregate a results folder: IQM over seeds with 95% stratified-bootstrap intervals (``rliable``), per
+"""Aggregate a results folder: IQM over seeds with 95% stratified-bootstrap intervals (rliable's method), per
 environment and normalized across environments, as a markdown table (like thesis table 3.1) and PNG plots.
 
 The score of a run at an evaluation is the mean return of that evaluation's deterministic episodes (the zoo's
@@ -31,23 +31,28 @@ class Curves:
 
 def iqm(scores: np.ndarray) -> float:
     """Interquartile mean: the mean of the middle 50% of the values (``scipy.stats.trim_mean(x, 0.25)``)."""
-    from rliable import metrics
+    from scipy import stats
 
-    return float(metrics.aggregate_iqm(np.asarray(scores)))
+    return float(stats.trim_mean(np.asarray(scores, dtype=float), 0.25, axis=None))
 
 
 def iqm_interval(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
-    """IQM of ``scores`` (runs x tasks) and its 95% stratified-bootstrap interval (runs resampled per task)."""
-    from rliable import library as rly
-    from rliable import metrics
+    """IQM of ``scores`` (runs x tasks) and its 95% stratified-bootstrap percentile interval.
+
+    rliable's method (Agarwal et al., 2021): each resample draws, per task, as many runs as there are, with
+    replacement, and takes the IQM of all drawn scores; the interval is the 2.5th and 97.5th percentile over
+    ``reps`` resamples. Written out here with its own seeded generator because rliable's ``StratifiedBootstrap``
+    draws its indices from NumPy's global random state, so its intervals depend on what ran before.
+    """
+    from scipy import stats
 
     scores = np.asarray(scores, dtype=float).reshape(len(scores), -1)
-    with warnings.catch_warnings():  # rliable hands arch a RandomState, which arch >= 7 deprecates (same numbers)
-        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
-        point, interval = rly.get_interval_estimates(
-            {"x": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=reps, random_state=np.random.RandomState(seed)
-        )
-    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+    n_runs, n_tasks = scores.shape
+    rows = np.random.default_rng(seed).integers(0, n_runs, size=(reps, n_runs, n_tasks))
+    resampled = scores[rows, np.arange(n_tasks)]
+    bootstrap = stats.trim_mean(resampled.reshape(reps, -1), 0.25, axis=1)
+    low, high = np.percentile(bootstrap, [2.5, 97.5])
+    return iqm(scores), float(low), float(high)
 
 
 def load_curves(suite: Suite, results: str | Path) -> dict[tuple[str, str], Curves]:
