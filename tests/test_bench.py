@@ -13,7 +13,7 @@ import yaml
 from scipy import stats
 
 from sb3_stabq.bench.aggregate import final_score_table, iqm, iqm_interval, load_curves, write_report
-from sb3_stabq.bench.runner import CHECKPOINTS, has_checkpoint
+from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, has_checkpoint
 from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
 from sb3_stabq.common.resume import RESUMABLE_EXIT
 
@@ -266,6 +266,9 @@ def test_interrupt_stops_the_suite_and_keeps_nothing_half_done(tmp_path, whom):
     assert "the same command resumes the suite" in stdout
     assert not (run_dirs[0] / "run.json").exists()
     assert has_checkpoint(run_dirs[0]), "the interrupted zoo run wrote no checkpoint"
+    attempts = [json.loads(line) for line in (run_dirs[0] / ATTEMPTS).read_text().splitlines()]
+    assert len(attempts) == 2 and "started" in attempts[0]  # the stopped attempt's end: its exit status and memory
+    assert attempts[1]["returncode"] == RESUMABLE_EXIT and attempts[1]["max_rss_mib"] > 100, attempts
     assert not run_dirs[1].exists(), "a run was started after the interrupt"
     assert zoo_processes_of(results) == []
 

@@ -63,12 +63,17 @@ class _ZooProcesses:
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
+        self._reaped = threading.Condition(self._lock)
         self._running: set[subprocess.Popen] = set()
         self._stopping = False
 
+    @property
+    def stopping(self) -> bool:
+        return self._stopping
+
     def run(self, command: list[str], log: IO[str]) -> tuple[int, int] | None:
-        """Run ``command`` to its end: its exit status and peak memory (RSS, KiB); ``None`` if the runner is stopping
-        (then it is not started, or stopped)."""
+        """Run ``command`` to its end (also when stopped): its exit status and peak memory (RSS, KiB); ``None`` if it
+        was not started because the runner is stopping."""
         environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
         with self._lock:
             if self._stopping:
@@ -77,29 +82,32 @@ class _ZooProcesses:
                 command, stdout=log, stderr=subprocess.STDOUT, env=environment, preexec_fn=_die_with_parent
             )
             self._running.add(process)
-        max_rss_kib = 0
         try:
-            _, status, usage = os.wait4(process.pid, 0)
-            process.returncode, max_rss_kib = os.waitstatus_to_exitcode(status), usage.ru_maxrss
-        except ChildProcessError:  # reaped by stop()'s wait in another thread
-            process.wait()
+            _, status, usage = os.wait4(process.pid, 0)  # only this thread reaps it: stop() waits for this
+            process.returncode = os.waitstatus_to_exitcode(status)
         finally:
             with self._lock:
                 self._running.discard(process)
-        return None if self._stopping else (process.returncode, max_rss_kib)
+                self._reaped.notify_all()
+        return process.returncode, usage.ru_maxrss
 
     def stop(self, grace_s: float = STOP_GRACE_S) -> None:
-        """SIGTERM every zoo run (each writes a checkpoint and exits); SIGKILL those still running after ``grace_s``."""
+        """SIGTERM every zoo run (each writes a checkpoint and exits); SIGKILL those still running after ``grace_s``.
+        Returns once every one has been reaped by its :meth:`run`, which records its exit status and memory."""
         with self._lock:
             self._stopping = True
             running = list(self._running)
         for process in running:
             process.terminate()
-        for process in running:
-            try:
-                process.wait(grace_s)
-            except subprocess.TimeoutExpired:
-                process.kill()
+        deadline = time.monotonic() + grace_s
+        with self._lock:
+            while self._running and self._reaped.wait(max(deadline - time.monotonic(), 0)):
+                pass
+            late = list(self._running)
+        for process in late:
+            process.kill()
+        with self._lock:
+            self._reaped.wait_for(lambda: not self._running, timeout=10)
 
 
 def zoo_hyperparams_entry(algo: str, env: str) -> dict[str, Any] | None:
@@ -219,17 +227,20 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _
         log_path = Path(results) / "logs" / f"{run.env.replace('/', '_')}__{run.label}__seed_{run.seed}.log"
         log_path.parent.mkdir(parents=True, exist_ok=True)
         run_dir.mkdir(parents=True, exist_ok=True)
+        if zoo_processes.stopping:
+            return {"status": "stopped"}
         start, started = time.time(), datetime.datetime.now().isoformat(timespec="seconds")
         _record_attempt(run_dir, {"started": started, "host": socket.gethostname()})
         with open(log_path, "a") as log:
             log.write(f"\n=== {started} {socket.gethostname()}: {command}\n")
             log.flush()
             finished = zoo_processes.run(command, log)
-        returncode, max_rss_kib = finished if finished is not None else (None, 0)
+        if finished is None:  # the runner began stopping in between: nothing ran
+            _record_attempt(run_dir, {"ended": started, "wall_s": 0.0, "returncode": None, "max_rss_mib": 0})
+            return {"status": "stopped"}
+        returncode, max_rss_kib = finished
         ended = {"wall_s": round(time.time() - start, 1), "returncode": returncode, "max_rss_mib": round(max_rss_kib / 1024)}
         _record_attempt(run_dir, {"ended": started, **ended})
-        if finished is None:
-            return {"status": "stopped"}
         if returncode == RESUMABLE_EXIT:
             return {"status": "interrupted", "log": str(log_path)}
         evaluations = evaluations_file(run_dir)
