@@ -89,6 +89,7 @@ def test_a_run_resumed_after_a_crash_equals_the_uninterrupted_run(tmp_path):
     resumed_evaluations = resumed_callbacks[0]
 
     assert resume.resumed_from == 800  # the newest checkpoint before the crash at 1000
+    assert resumed._num_timesteps_at_start == 800  # time/fps counts the steps of this attempt
     assert resumed.num_timesteps == STEPS and resumed._n_updates == whole._n_updates
     assert resumed_evaluations.evaluations_timesteps == list(range(EVAL_FREQ, STEPS + 1, EVAL_FREQ))
     assert np.array_equal(np.array(resumed_evaluations.evaluations_results), np.array(evaluations.evaluations_results))

@@ -344,6 +344,7 @@ class ResumableTraining(BaseCallback):
         np.random.set_state(random_state["numpy"])
         random.setstate(random_state["python"])
         self.n_calls = self.num_timesteps = model.num_timesteps
+        model._num_timesteps_at_start = model.num_timesteps  # SB3's fps counts this attempt's steps, as on learn()
         self._last_checkpoint = model.num_timesteps
         self.resumed_from = model.num_timesteps
         if self.verbose:
