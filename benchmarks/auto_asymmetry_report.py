@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sb3_stabq.bench.aggregate import Curves, iqm_interval, load_curves
+from sb3_stabq.bench.aggregate import Curves, interval_relation, iqm_interval, load_curves
 from sb3_stabq.bench.suite import load_suite
 from sb3_stabq.bench.tune_alpha import alpha_scores
 
@@ -48,12 +48,6 @@ def logged_values(log: str, key: str) -> list[tuple[int, float]]:
         else:
             table[section + name] = value
     return sorted(found.items())
-
-
-def relation(first: tuple[float, float, float], second: tuple[float, float, float]) -> str:
-    if first[1] > second[2]:
-        return "above"
-    return "below" if first[2] < second[1] else "overlap"
 
 
 def fmt(estimate: tuple[float, float, float]) -> str:
@@ -105,7 +99,7 @@ def main() -> None:
     if auto_cheetah is None:
         first = "not all seeds finished"
     else:
-        side = relation(auto_cheetah, grid[best_alpha])
+        side = interval_relation(auto_cheetah, grid[best_alpha])
         first = f"{'did not hold' if side == 'below' else 'held'} (AQL-auto {fmt(auto_cheetah)} {side} alpha {best_alpha:g}"
         first += f" {fmt(grid[best_alpha])}; the grid's alpha 0.5: {fmt(grid[0.5])})" if 0.5 in grid else ")"
     lines += ["", f"## 1. auto is at least on par with the best fixed alpha of the grid on cheetah-run: {first}"]
@@ -116,7 +110,7 @@ def main() -> None:
             rows.append(f"- {env}: not all runs finished")
             complete = False
             continue
-        side = relation(ours[("AQL-auto", env)], theirs[("DDPG-GN", env)])
+        side = interval_relation(ours[("AQL-auto", env)], theirs[("DDPG-GN", env)])
         below.append(side == "below")
         rows.append(f"- {env}: AQL-auto {fmt(ours[('AQL-auto', env)])} {side} DDPG-GN {fmt(theirs[('DDPG-GN', env)])}")
     second = "did not hold" if any(below) else ("held" if complete else "not all runs finished")
@@ -125,7 +119,7 @@ def main() -> None:
     lines += ["", "## 3. Reported, no verdict: AQL-auto against TD2-GN, and alpha over training", ""]
     for env in envs:
         if ("AQL-auto", env) in ours and ("TD2-GN", env) in theirs:
-            side = relation(ours[("AQL-auto", env)], theirs[("TD2-GN", env)])
+            side = interval_relation(ours[("AQL-auto", env)], theirs[("TD2-GN", env)])
             lines.append(f"- {env}: AQL-auto {side} TD2-GN")
     figure, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 3.6), squeeze=False)
     lines += [

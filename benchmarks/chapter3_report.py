@@ -19,18 +19,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sb3_stabq.bench.aggregate import Curves, iqm_interval, load_curves
+from sb3_stabq.bench.aggregate import Curves, interval_relation, iqm_interval, load_curves
 from sb3_stabq.bench.suite import load_suite
 
 NORMALIZATION_ABLATIONS = ("TD2", "TD2-LN", "TD2-GN-noTN")
 DMC = "dm_control/cheetah-run-v0"
-
-
-def compare(first: tuple[float, float, float], second: tuple[float, float, float]) -> str:
-    """'above' / 'below' if the first interval lies wholly above / below the second, else 'overlap'."""
-    if first[1] > second[2]:
-        return "above"
-    return "below" if first[2] < second[1] else "overlap"
 
 
 def ordering_verdict(relation: str) -> str:
@@ -105,7 +98,11 @@ def main() -> None:
     final = {key: iqm_interval(entry.scores[:, -1]) for key, entry in complete.items()}
 
     def pair(first: str, second: str, env: str) -> str | None:
-        return compare(final[(first, env)], final[(second, env)]) if (first, env) in final and (second, env) in final else None
+        return (
+            interval_relation(final[(first, env)], final[(second, env)])
+            if (first, env) in final and (second, env) in final
+            else None
+        )
 
     lines = [
         "# chapter3_ablations_1e5: the claims, by the suite's verdict rules",

@@ -12,7 +12,14 @@ import pytest
 import yaml
 from scipy import stats
 
-from sb3_stabq.bench.aggregate import final_score_table, iqm, iqm_interval, load_curves, write_report
+from sb3_stabq.bench.aggregate import (
+    final_score_table,
+    interval_relation,
+    iqm,
+    iqm_interval,
+    load_curves,
+    write_report,
+)
 from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, has_checkpoint
 from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
 from sb3_stabq.common.resume import RESUMABLE_EXIT
@@ -132,6 +139,13 @@ def test_iqm_interval_is_the_stratified_bootstrap_whatever_the_global_random_sta
     spread = np.ptp(resampled)
     assert first[0] == pytest.approx(stats.trim_mean(scores, 0.25, axis=None))
     assert first[1] == pytest.approx(low, abs=0.03 * spread) and first[2] == pytest.approx(high, abs=0.03 * spread)
+
+
+def test_interval_relation_is_wholly_above_wholly_below_or_overlap():
+    assert interval_relation((5.0, 4.0, 6.0), (2.0, 1.0, 3.9)) == "above"
+    assert interval_relation((2.0, 1.0, 3.9), (5.0, 4.0, 6.0)) == "below"
+    assert interval_relation((5.0, 4.0, 6.0), (3.0, 1.0, 4.0)) == "overlap"  # touching intervals overlap
+    assert interval_relation((5.0, 4.0, 6.0), (5.0, 4.5, 5.5)) == "overlap"
 
 
 def test_table_holds_iqm_per_env_and_normalized(tmp_path):

@@ -55,6 +55,14 @@ def iqm_interval(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> tuple[f
     return iqm(scores), float(low), float(high)
 
 
+def interval_relation(first: tuple[float, float, float], second: tuple[float, float, float]) -> str:
+    """How the interval of estimate ``(point, low, high)`` ``first`` lies against ``second``'s: ``"above"`` or
+    ``"below"`` if wholly, else ``"overlap"`` (the suites' verdict rules)."""
+    if first[1] > second[2]:
+        return "above"
+    return "below" if first[2] < second[1] else "overlap"
+
+
 def load_curves(suite: Suite, results: str | Path) -> dict[tuple[str, str], Curves]:
     """Finished runs, cut to the evaluations every seed of a (label, environment) has."""
     curves = {}
