@@ -255,7 +255,7 @@ def zoo_processes_of(results):
     return found
 
 
-@pytest.mark.parametrize("whom", ["group", "runner"])
+@pytest.mark.parametrize("whom", ["group", "runner", "runner twice"])
 def test_interrupt_stops_the_suite_and_keeps_nothing_half_done(tmp_path, whom):
     suite_file = tmp_path / "slow.yml"
     suite_file.write_text(suite_text(budget={"n_timesteps": 20000, "eval_freq": 400}, algorithms={"A": {"algo": "td2gn"}}))
@@ -275,6 +275,9 @@ def test_interrupt_stops_the_suite_and_keeps_nothing_half_done(tmp_path, whom):
         os.killpg(process.pid, signal.SIGINT)  # Ctrl-C in a terminal: the runner and its zoo process
     else:
         process.send_signal(signal.SIGTERM)  # the runner alone (kill PID, a batch scheduler): it must stop its zoo run
+    if whom == "runner twice":  # a second signal while the zoo run writes its checkpoint must not cut that short
+        time.sleep(0.5)
+        process.send_signal(signal.SIGTERM)
     stdout, _ = process.communicate(timeout=180)
     assert process.returncode == RESUMABLE_EXIT  # "interrupted, resumable"
     assert "the same command resumes the suite" in stdout

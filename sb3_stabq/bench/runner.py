@@ -361,6 +361,7 @@ def run_suite(
     zoo_processes = _ZooProcesses()
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
     previous_sigterm = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    previous_sigint = signal.getsignal(signal.SIGINT)
     try:
         with tqdm(total=len(runs), initial=len(runs) - len(pending), desc=suite.name, unit="run") as progress:
             futures = {pool.submit(execute, run, suite, results, zoo_processes): run for run in pending}
@@ -371,12 +372,17 @@ def run_suite(
                 progress.update()
     except KeyboardInterrupt:
         # Start no more runs and stop the running ones: each writes a checkpoint (or, without checkpoints, its
-        # unfinished folder restarts on the next call).
+        # unfinished folder restarts on the next call). A second signal (a Ctrl-C pressed twice, a scheduler that
+        # signals the job's group and its script too) must not cut that short: the runs would die mid-checkpoint.
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        print(f"stopping: waiting up to {STOP_GRACE_S:.0f} s for the running runs' checkpoints", flush=True)
         pool.shutdown(wait=False, cancel_futures=True)
         zoo_processes.stop()
         print(f"interrupted: finished runs are kept in {results}; the same command resumes the suite", flush=True)
         raise
     finally:
         signal.signal(signal.SIGTERM, previous_sigterm)
+        signal.signal(signal.SIGINT, previous_sigint)
     pool.shutdown()
     return counts

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Train suites one after another on N lanes (one zoo run per lane, so N cores), each suite in
+# benchmarks/results/<suite>:
+#
+#     nohup setsid benchmarks/queue.sh 2 halfcheetah_1m auto_asymmetry_1e5 chapter3_ablations_1e5 > queue.log 2>&1 &
+#
+# Every lane runs `sb3-stabq bench zoo_configs/<suite>.yml --jobs 1` for each suite in turn. The runs' locks keep
+# two lanes off the same run, so a lane that finds nothing left to start in a suite (the rest finished, or trained by
+# the other lane) moves on to the next suite instead of idling until the last run of the first one ends.
+# Stop it with `kill -TERM -- -<pid>`: every running run writes a checkpoint and the lanes exit with 75
+# ("interrupted, resumable"); the same command resumes.
+set -u
+lanes=$1
+shift
+lane() {
+    trap 'true' TERM INT  # outlive the runner's checkpoints (a trapped signal waits for the foreground runner)
+    for suite in "$@"; do
+        sb3-stabq bench "zoo_configs/$suite.yml" --results "benchmarks/results/$suite" --jobs 1
+        status=$?
+        if [ "$status" -eq 75 ]; then
+            exit 75
+        fi
+        echo "lane $BASHPID: $suite ended with status $status"
+    done
+}
+pids=()
+for _ in $(seq "$lanes"); do
+    lane "$@" &
+    pids+=($!)
+    sleep 5  # the first lane claims its run before the next one looks
+done
+# A signal to this script alone reaches the runners (a second one, as from `kill -- -<pid>`, is ignored by them).
+trap 'for pid in "${pids[@]}"; do pkill -TERM -P "$pid"; done' TERM INT
+status=0
+for pid in "${pids[@]}"; do
+    while kill -0 "$pid" 2>/dev/null; do  # `wait` returns early when the trap runs: wait again for the checkpoints
+        wait "$pid"
+        status=$?
+    done
+done
+exit "$status"
