@@ -10,6 +10,7 @@ Unfinished runs are shown in the curves (dashed, up to their last evaluation) an
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 from pathlib import Path
 
@@ -20,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sb3_stabq.bench.aggregate import iqm_interval
-from sb3_stabq.bench.runner import DONE_FILE, evaluations_file
+from sb3_stabq.bench.runner import ATTEMPTS, DONE_FILE, evaluations_file
 from sb3_stabq.bench.suite import load_suite
 
 THESIS = (10300.0, 145.0)  # table 3.1, AQL alpha 0.5 on HalfCheetah-v4: IQM, standard error (12 seeds)
@@ -37,6 +38,21 @@ def verdict_table_3_1(low: float, high: float) -> str:
 
 def verdict_td3(low: float, high: float) -> str:
     return "did not hold" if high < ZOO_TD3 else "held"
+
+
+def wall_clock_s(run_dir: Path) -> tuple[float, int]:
+    """Wall seconds of every attempt (``attempts.jsonl``) and how many were killed without recording an end: a
+    killed attempt counts until the next one started, which bounds it from above (the next starts after it died)."""
+    lines = [json.loads(line) for line in (run_dir / ATTEMPTS).read_text().splitlines()]
+    starts = [datetime.datetime.fromisoformat(line["started"]) for line in lines if "started" in line]
+    ended = {line["ended"]: line["wall_s"] for line in lines if "ended" in line}
+    total, killed = 0.0, 0
+    for index, start in enumerate(starts):
+        if start.isoformat(timespec="seconds") in ended:
+            total += ended[start.isoformat(timespec="seconds")]
+        elif index + 1 < len(starts):
+            total, killed = total + (starts[index + 1] - start).total_seconds(), killed + 1
+    return total, killed
 
 
 def main() -> None:
@@ -63,10 +79,11 @@ def main() -> None:
             if done:
                 record = json.loads((run_dir / DONE_FILE).read_text())
                 final_scores.append(record["final_score"])
+                wall_s, killed = wall_clock_s(run_dir)
+                bound = f", at most: {killed} killed, counted until the next start" if killed else ""
                 rows.append(
-                    f"| {label} | {run.seed} | {record['final_score']:.0f} | {record['wall_s'] / 3600:.2f} h in "
-                    f"{record['attempts']} attempts ({record.get('attempts_without_end', 0)} killed, time not counted) "
-                    f"| {record['max_rss_mib']} MiB |"
+                    f"| {label} | {run.seed} | {record['final_score']:.0f} | {wall_s / 3600:.2f} h in "
+                    f"{record['attempts']} attempts{bound} | {record['max_rss_mib']} MiB |"
                 )
             else:
                 rows.append(f"| {label} | {run.seed} | unfinished: {int(timesteps[-1])} steps evaluated | | |")
@@ -105,6 +122,9 @@ def main() -> None:
         "| label | seed | final score | wall-clock | peak RSS |",
         "|---|---|---|---|---|",
         *rows,
+        "",
+        "Wall-clock: the sum of the attempts' times (`attempts.jsonl`). Peak RSS: the highest `ru_maxrss` of the attempts",
+        "that recorded one (`os.wait4`); attempts stopped by the runner before commit 488533f recorded none.",
         "",
     ]
     (results / "report.md").write_text("\n".join(lines))
