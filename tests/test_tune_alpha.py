@@ -91,9 +91,10 @@ def test_a_killed_worker_leaves_a_study_that_the_rerun_completes(tmp_path):
 def test_report_numbers_equal_their_formulas(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     study = optuna.create_study(study_name="stored", storage=storage, direction="maximize")
-    study.set_user_attr("settings", {"algo": "aql", "env": "Pendulum-v1", "seeds": 5, "n_timesteps": 1000, "sampler": "grid"})
+    study.set_user_attr("settings", {"algo": "aql", "env": "Pendulum-v1", "seeds": 8, "n_timesteps": 1000, "sampler": "grid"})
     rng = np.random.default_rng(0)
-    stored = {0.3: rng.normal(-900, 200, 5), 0.6: rng.normal(-300, 50, 5)}
+    # 8 seeds: with 5 the bootstrap IQMs are lumpy, and a percentile can jump by a tenth of the spread between draws
+    stored = {0.3: rng.normal(-900, 200, 8), 0.6: rng.normal(-300, 50, 8)}
     distribution = optuna.distributions.FloatDistribution(0.001, 0.999)
     for alpha, scores in stored.items():
         attrs = {f"seed_{seed}": float(score) for seed, score in enumerate(scores)}
@@ -112,7 +113,7 @@ def test_report_numbers_equal_their_formulas(tmp_path):
         assert row["low"] == pytest.approx(low, abs=0.05 * spread) and row["high"] == pytest.approx(high, abs=0.05 * spread)
     cli_main(["tune-alpha", "--report", "--storage", storage, "--study-name", "stored", "--output", str(tmp_path / "report")])
     summary = (tmp_path / "report" / "summary.md").read_text()
-    assert f"| 0.6 | 5 | {rows[0.6]['iqm']:.1f} **(best)** |" in summary
+    assert f"| 0.6 | 8 | {rows[0.6]['iqm']:.1f} **(best)** |" in summary
     assert (tmp_path / "report" / "alpha.png").stat().st_size > 0
     entry = (tmp_path / "report" / "best_entry.yml").read_text()
     assert entry.startswith("# Pendulum-v1: asymmetry 0.6 from `sb3-stabq tune-alpha` study 'stored'")
