@@ -5,7 +5,9 @@ with). One CSV row per run and sample; runs that end are left, new ones joined.
     nohup python benchmarks/sample_rss.py --output benchmarks/results/halfcheetah_1m/rss.csv --every 60 &
 
 Columns: ``time`` (ISO), ``run`` (the run folder, from the zoo command's ``-f``), ``pid``, ``rss_mib`` (``VmRSS``),
-``step`` (the last ``total_timesteps`` in the run's log under the results folder's ``logs/``; empty before the first).
+``anon_mib`` and ``file_mib`` (its ``RssAnon`` part, the heap with the replay buffer, and ``RssFile``, mapped files
+such as libtorch), ``step`` (the last ``total_timesteps`` in the run's log under the results folder's ``logs/``;
+empty before the first).
 """
 
 from __future__ import annotations
@@ -35,14 +37,13 @@ def zoo_runs() -> dict[int, Path]:
     return found
 
 
-def rss_mib(pid: int) -> float | None:
+def memory_mib(pid: int) -> tuple[float, float, float] | None:
+    """``VmRSS``, ``RssAnon``, ``RssFile`` of ``pid`` in MiB (``None`` once it has ended)."""
     try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
+        fields = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+        return tuple(int(fields[key].split()[0]) / 1024 for key in ("VmRSS", "RssAnon", "RssFile"))  # type: ignore[return-value]
+    except (OSError, KeyError):
         return None
-    return None
 
 
 def last_step(run: Path) -> int | None:
@@ -68,14 +69,14 @@ def main() -> None:
     with open(output, "a", newline="") as file:
         writer = csv.writer(file)
         if new:
-            writer.writerow(["time", "run", "pid", "rss_mib", "step"])
+            writer.writerow(["time", "run", "pid", "rss_mib", "anon_mib", "file_mib", "step"])
         while True:
             now = datetime.datetime.now().isoformat(timespec="seconds")
             for pid, run in sorted(zoo_runs().items()):
-                rss = rss_mib(pid)
-                if rss is not None:
+                memory = memory_mib(pid)
+                if memory is not None:
                     step = last_step(run)
-                    writer.writerow([now, str(run), pid, f"{rss:.1f}", "" if step is None else step])
+                    writer.writerow([now, str(run), pid, *(f"{mib:.1f}" for mib in memory), "" if step is None else step])
             file.flush()
             time.sleep(args.every)
 
