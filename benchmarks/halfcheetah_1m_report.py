@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sb3_stabq.bench.aggregate import iqm_interval
-from sb3_stabq.bench.runner import ATTEMPTS, DONE_FILE, evaluations_file
+from sb3_stabq.bench.runner import ATTEMPTS, DONE_FILE, LOST_ATTEMPTS, evaluations_file
 from sb3_stabq.bench.suite import load_suite
 
 THESIS = (10300.0, 145.0)  # table 3.1, AQL alpha 0.5 on HalfCheetah-v4: IQM, standard error (12 seeds)
@@ -40,10 +40,13 @@ def verdict_td3(low: float, high: float) -> str:
     return "did not hold" if high < ZOO_TD3 else "held"
 
 
-def wall_clock_s(run_dir: Path) -> tuple[float, int]:
-    """Wall seconds of every attempt (``attempts.jsonl``) and how many were killed without recording an end: a
-    killed attempt counts until the next one started, which bounds it from above (the next starts after it died)."""
-    lines = [json.loads(line) for line in (run_dir / ATTEMPTS).read_text().splitlines()]
+def wall_clock_s(attempts: Path) -> tuple[float, int]:
+    """Wall seconds of every attempt in ``attempts`` (``attempts.jsonl``) and how many were killed without recording
+    an end: a killed attempt counts until the next one started, which bounds it from above (the next starts after it
+    died)."""
+    if not attempts.exists():
+        return 0.0, 0
+    lines = [json.loads(line) for line in attempts.read_text().splitlines()]
     starts = [datetime.datetime.fromisoformat(line["started"]) for line in lines if "started" in line]
     ended = {line["ended"]: line["wall_s"] for line in lines if "ended" in line}
     total, killed = 0.0, 0
@@ -79,11 +82,13 @@ def main() -> None:
             if done:
                 record = json.loads((run_dir / DONE_FILE).read_text())
                 final_scores.append(record["final_score"])
-                wall_s, killed = wall_clock_s(run_dir)
+                wall_s, killed = wall_clock_s(run_dir / ATTEMPTS)
                 bound = f", at most: {killed} killed, counted until the next start" if killed else ""
+                lost_s, _ = wall_clock_s(run_dir / LOST_ATTEMPTS)
+                lost = f"; before them {lost_s / 3600:.2f} h lost with the checkpoints" if lost_s else ""
                 rows.append(
                     f"| {label} | {run.seed} | {record['final_score']:.0f} | {wall_s / 3600:.2f} h in "
-                    f"{record['attempts']} attempts{bound} | {record['max_rss_mib']} MiB |"
+                    f"{record['attempts']} attempts{bound}{lost} | {record['max_rss_mib']} MiB |"
                 )
             else:
                 rows.append(f"| {label} | {run.seed} | unfinished: {int(timesteps[-1])} steps evaluated | | |")
@@ -123,8 +128,10 @@ def main() -> None:
         "|---|---|---|---|---|",
         *rows,
         "",
-        "Wall-clock: the sum of the attempts' times (`attempts.jsonl`). Peak RSS: the highest `ru_maxrss` of the attempts",
-        "that recorded one (`os.wait4`); attempts stopped by the runner before commit 488533f recorded none.",
+        "Wall-clock: the sum of the attempts' times (`attempts.jsonl`); time lost with the checkpoints: the attempts",
+        "before a start from step 0 (`attempts_lost.jsonl`), whose checkpoints a new checkout did not have. Peak RSS:",
+        "the highest `ru_maxrss` of the attempts that recorded one (`os.wait4`); attempts stopped by the runner before",
+        "commit 488533f recorded none.",
         "",
     ]
     (results / "report.md").write_text("\n".join(lines))

@@ -8,14 +8,15 @@
 # two lanes off the same run, so a lane that finds nothing left to start in a suite (the rest finished, or trained by
 # the other lane) moves on to the next suite instead of idling until the last run of the first one ends.
 # Stop it with `kill -TERM -- -<pid>`: every running run writes a checkpoint and the lanes exit with 75
-# ("interrupted, resumable"); the same command resumes.
+# ("interrupted, resumable"); the same command resumes. BENCH_ARGS is passed on to every `sb3-stabq bench`
+# (e.g. BENCH_ARGS=--restart-lost: train again the runs whose checkpoints did not come with this checkout).
 set -u
 lanes=$1
 shift
 lane() {
     trap 'true' TERM INT  # outlive the runner's checkpoints (a trapped signal waits for the foreground runner)
     for suite in "$@"; do
-        sb3-stabq bench "zoo_configs/$suite.yml" --results "benchmarks/results/$suite" --jobs 1
+        sb3-stabq bench "zoo_configs/$suite.yml" --results "benchmarks/results/$suite" --jobs 1 ${BENCH_ARGS:-}
         status=$?
         if [ "$status" -eq 75 ]; then
             exit 75

@@ -2,7 +2,8 @@
 RSS over a whole run without adding a callback to it (a checkpointed run must resume with the callbacks it started
 with). One CSV row per run and sample; runs that end are left, new ones joined.
 
-    nohup python benchmarks/sample_rss.py --output benchmarks/results/halfcheetah_1m/rss.csv --every 60 &
+    nohup python benchmarks/sample_rss.py --output benchmarks/results/halfcheetah_1m/rss.csv --every 60 \
+        --under benchmarks/results/halfcheetah_1m &
 
 Columns: ``time`` (ISO), ``run`` (the run folder, from the zoo command's ``-f``), ``pid``, ``rss_mib`` (``VmRSS``),
 ``anon_mib`` and ``file_mib`` (its ``RssAnon`` part, the heap with the replay buffer, and ``RssFile``, mapped files
@@ -63,6 +64,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--output", required=True)
     parser.add_argument("--every", type=float, default=60.0, help="seconds between samples")
+    parser.add_argument("--under", default=None, help="only the runs of this results folder (default: every run)")
     args = parser.parse_args()
     output = Path(args.output)
     new = not output.exists()
@@ -73,6 +75,8 @@ def main() -> None:
         while True:
             now = datetime.datetime.now().isoformat(timespec="seconds")
             for pid, run in sorted(zoo_runs().items()):
+                if args.under is not None and not run.is_relative_to(args.under):
+                    continue
                 memory = memory_mib(pid)
                 if memory is not None:
                     step = last_step(run)

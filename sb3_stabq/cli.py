@@ -51,9 +51,11 @@ def bench(
     dry_run: bool,
     report: bool,
     checkpoint_freq: int | None = None,
+    restart_lost: bool = False,
 ) -> int:
     """Run a suite (or one shard of it); write the report once every run of the suite is finished. Exit status: 0
-    every run of the shard finished, 1 some failed, :data:`RESUMABLE_EXIT` interrupted (the same command resumes)."""
+    every run of the shard finished, 1 some failed or lost their checkpoints (and were not ``restart_lost``),
+    :data:`RESUMABLE_EXIT` interrupted (the same command resumes)."""
     from sb3_stabq.bench.aggregate import write_report
     from sb3_stabq.bench.runner import is_done, run_suite, train_command
     from sb3_stabq.bench.suite import load_suite, parse_checkpoint_freq, parse_shard, shard, shard_from_environment
@@ -74,14 +76,14 @@ def bench(
             print(f"{state}  {run.key}: {' '.join(train_command(run, suite, folder))}")
         return 0
     try:
-        counts = run_suite(suite, folder, runs, jobs, argv=sys.argv)
+        counts = run_suite(suite, folder, runs, jobs, argv=sys.argv, restart_lost=restart_lost)
     except KeyboardInterrupt:
         return RESUMABLE_EXIT
     if report and all(is_done(run, folder) for run in suite.runs()):
         print(f"report: {write_report(folder)}")
     elif report:
         print(f"report not written: runs of {suite.name} are still missing (other shards?); `sb3-stabq report {folder}` later")
-    if counts.get("failed"):
+    if counts.get("failed") or counts.get("lost"):
         return 1
     return RESUMABLE_EXIT if counts.get("interrupted") else 0
 
@@ -112,6 +114,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="steps between the checkpoints a run resumes from after an interruption (default: the suite's "
         "budget.checkpoint_freq, else 50000; 0: none, an interrupted run starts again)",
     )
+    bench_parser.add_argument(
+        "--restart-lost",
+        action="store_true",
+        help="train again from step 0 the unfinished runs whose checkpoints are gone (refused otherwise)",
+    )
     bench_parser.add_argument("--dry-run", action="store_true", help="list the runs and their zoo commands")
     bench_parser.add_argument("--no-report", action="store_true", help="do not write the report at the end")
     report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")
@@ -139,7 +146,14 @@ def main(argv: Sequence[str] | None = None) -> None:
 
         try:
             code = bench(
-                args.suite, args.results, args.jobs, args.shard, args.dry_run, not args.no_report, args.checkpoint_freq
+                args.suite,
+                args.results,
+                args.jobs,
+                args.shard,
+                args.dry_run,
+                not args.no_report,
+                args.checkpoint_freq,
+                args.restart_lost,
             )
         except SuiteError as error:
             parser.exit(2, f"sb3-stabq bench: error: {error}\n")

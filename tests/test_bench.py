@@ -1,6 +1,7 @@
 import json
 import os
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
@@ -228,6 +229,7 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
     assert second.returncode == 0, second.stdout + second.stderr
     assert f"done    {interrupted.key}" in second.stdout and "restarted an interrupted run" in second.stdout
     assert not (interrupted.directory(results) / "partial-file").exists()
+    assert json.loads((interrupted.directory(results) / "run.json").read_text())["lost_attempts"] == 1  # on record
     assert all(path.stat().st_mtime_ns == stamps[key] for key, path in done.items() if key != interrupted.key)
     assert len((results / "commands.txt").read_text().splitlines()) == 2
 
@@ -366,6 +368,39 @@ def test_a_sigkilled_run_resumes_with_exactly_its_budget(tmp_path):
     assert "(resumed from its checkpoint)" in second.stdout
     log = results / "logs" / "Pendulum-v1__A__seed_0.log"
     assert assert_resumed_whole(run.directory(results), log, killed=1) >= checkpoint
+
+
+def test_a_run_whose_checkpoints_are_gone_is_refused_and_restarted_only_on_request(tmp_path):
+    """A new checkout (or another machine) has the run folder and its log but not the gitignored checkpoints: the
+    runner must not start the run again from 0 on its own, and when asked to, it keeps the lost attempts' record."""
+    suite_file = tmp_path / "resumable.yml"
+    suite_file.write_text(suite_text(**RESUMABLE))
+    results = tmp_path / "results"
+    command = [sys.executable, "-m", "sb3_stabq.cli", "bench", str(suite_file), "--results", str(results)]
+    run = load_suite(suite_file).runs()[0]
+    run_dir = run.directory(results)
+    process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    checkpoint = wait_for_checkpoint(run_dir, 400, process)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    shutil.rmtree(run_dir / CHECKPOINTS)  # as a clone of the repository finds it
+    attempts = (run_dir / ATTEMPTS).read_text()
+
+    refused = bench(str(suite_file), "--results", str(results), cwd=tmp_path)
+    assert refused.returncode == 1, refused.stdout + refused.stderr
+    assert f"LOST    {run.key}" in refused.stdout and "--restart-lost" in refused.stdout
+    lost_step = int(refused.stdout.split("a checkpoint was written at step ")[1].split(",")[0])
+    assert lost_step >= checkpoint  # the newest one its log names
+    assert (run_dir / ATTEMPTS).read_text() == attempts, "the refused run's folder was touched"
+
+    restarted = bench(str(suite_file), "--results", str(results), "--restart-lost", cwd=tmp_path)
+    assert restarted.returncode == 0, restarted.stdout + restarted.stderr
+    record = json.loads((run_dir / "run.json").read_text())
+    assert record["attempts"] == 1 and record["lost_attempts"] == 1  # the SIGKILLed start, kept on record
+    assert (run_dir / "attempts_lost.jsonl").read_text() == attempts
+    log = (results / "logs" / "Pendulum-v1__A__seed_0.log").read_text()
+    assert "restarted from step 0; the progress to the checkpoint of step" in log
+    assert not any(line.startswith("Resumed from step") for line in log.splitlines())
 
 
 def test_slurm_script_passes_sigterm_on_and_requeues_and_the_requeued_task_resumes(tmp_path):

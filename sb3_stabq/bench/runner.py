@@ -9,6 +9,8 @@ Layout of a results folder::
                                    a resumed run continues in the zoo's next folder (ALGO/ENV_2, ...), which then
                                    holds the whole run (evaluations, monitor, best model, final model)
       attempts.jsonl               one line per start: wall time, exit code, peak memory (RSS)
+      attempts_lost.jsonl          the attempts of earlier starts whose progress was lost (the run started again
+                                   from step 0), kept for the record of the compute they took
     runs/ENV/LABEL/seed_S/run.json written last: the run is finished (never redone)
     zoo/LABEL/ALGO/ENV_S           links to the runs in the layout of the zoo's plots:
                                    rl_zoo3 all_plots -a ALGO -e ENV -f zoo/LABEL ... -o scores.pkl
@@ -23,6 +25,7 @@ import fcntl
 import json
 import os
 import platform
+import re
 import shutil
 import signal
 import socket
@@ -45,6 +48,9 @@ from sb3_stabq.common.resume import RESUMABLE_EXIT
 DONE_FILE = "run.json"
 CHECKPOINTS = "checkpoints"
 ATTEMPTS = "attempts.jsonl"
+LOST_ATTEMPTS = "attempts_lost.jsonl"
+RESTART_MARK = "restarted from step 0"  # the log line after which earlier checkpoint lines no longer count
+CHECKPOINT_LINE = re.compile(r"^Checkpoint at step (\d+) written", re.MULTILINE)  # ResumableTraining's (verbose=1)
 STOP_GRACE_S = 100.0  # for a zoo run to write its checkpoint after SIGTERM (Slurm's --signal=B:TERM@120 leaves 120 s)
 
 
@@ -190,6 +196,25 @@ def has_checkpoint(run_dir: Path) -> bool:
     return any((run_dir / CHECKPOINTS).glob("step_*/MANIFEST.json"))
 
 
+def _read_attempts(path: Path) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+
+
+def lost_checkpoint_step(log_path: Path) -> int | None:
+    """The step of the newest checkpoint that the run's log says was written since its last start from step 0, or
+    ``None``: where the run folder then holds no checkpoint, that progress was lost (a new checkout or another machine
+    without the gitignored checkpoints), and starting again from 0 must be asked for."""
+    if not log_path.exists():
+        return None
+    since_restart = log_path.read_text(errors="replace").rsplit(RESTART_MARK, 1)[-1]
+    steps = [int(step) for step in CHECKPOINT_LINE.findall(since_restart)]
+    return max(steps) if steps else None
+
+
+def _log_path(run: Run, results: str | os.PathLike) -> Path:
+    return Path(results) / "logs" / f"{run.env.replace('/', '_')}__{run.label}__seed_{run.seed}.log"
+
+
 def is_done(run: Run, results: str | os.PathLike) -> bool:
     return (run.directory(results) / DONE_FILE).exists()
 
@@ -210,10 +235,15 @@ def claim(run_dir: Path) -> Iterator[bool]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _ZooProcesses) -> dict[str, Any]:
+def execute(
+    run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _ZooProcesses, restart_lost: bool = False
+) -> dict[str, Any]:
     """Train one run unless it is finished or being trained elsewhere. An unfinished run resumes from its newest
-    checkpoint; one without a checkpoint is started afresh."""
+    checkpoint; one without a checkpoint is started afresh, unless its log says that it had written one (the
+    checkpoints were lost): that run is refused (status ``lost``) unless ``restart_lost``. A restarted run keeps the
+    record of its earlier attempts in ``attempts_lost.jsonl``."""
     run_dir = run.directory(results)
+    log_path = _log_path(run, results)
     with claim(run_dir) as claimed:
         if not claimed:
             return {"status": "busy"}
@@ -221,10 +251,16 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _
             return {"status": "skipped"}
         resumed = suite.checkpoint_freq > 0 and has_checkpoint(run_dir)
         restarted = run_dir.exists() and not resumed
+        lost_step = lost_checkpoint_step(log_path) if restarted else None
+        if lost_step is not None and not restart_lost:
+            return {"status": "lost", "step": lost_step, "log": str(log_path), "checkpoints": str(run_dir / CHECKPOINTS)}
         if restarted:
+            earlier = _read_attempts(run_dir / LOST_ATTEMPTS) + _read_attempts(run_dir / ATTEMPTS)
             shutil.rmtree(run_dir)
+            run_dir.mkdir(parents=True)
+            if earlier:
+                (run_dir / LOST_ATTEMPTS).write_text("".join(json.dumps(attempt) + "\n" for attempt in earlier))
         command = train_command(run, suite, results)
-        log_path = Path(results) / "logs" / f"{run.env.replace('/', '_')}__{run.label}__seed_{run.seed}.log"
         log_path.parent.mkdir(parents=True, exist_ok=True)
         run_dir.mkdir(parents=True, exist_ok=True)
         if zoo_processes.stopping:
@@ -232,6 +268,9 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _
         start, started = time.time(), datetime.datetime.now().isoformat(timespec="seconds")
         _record_attempt(run_dir, {"started": started, "host": socket.gethostname()})
         with open(log_path, "a") as log:
+            if restarted:
+                lost = f"; the progress to the checkpoint of step {lost_step} was lost" if lost_step is not None else ""
+                log.write(f"\n=== {started}: {RESTART_MARK}{lost}\n")
             log.write(f"\n=== {started} {socket.gethostname()}: {command}\n")
             log.flush()
             finished = zoo_processes.run(command, log)
@@ -256,7 +295,7 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _
                 "log": str(log_path),
                 "restarted": restarted,
             }
-        lines = [json.loads(line) for line in (run_dir / ATTEMPTS).read_text().splitlines()]
+        lines, lost_lines = _read_attempts(run_dir / ATTEMPTS), _read_attempts(run_dir / LOST_ATTEMPTS)
         starts, ends = [a for a in lines if "started" in a], [a for a in lines if "ended" in a]
         record = {
             "label": run.label, "algo": run.algo, "env": run.env, "seed": run.seed, "command": command,
@@ -264,6 +303,9 @@ def execute(run: Run, suite: Suite, results: str | os.PathLike, zoo_processes: _
             # an attempt whose runner was killed by SIGKILL records no end, and its time is not in wall_s
             "attempts_without_end": len(starts) - len(ends),
             "max_rss_mib": max(a["max_rss_mib"] for a in ends), "final_score": final,
+            # earlier starts whose progress was lost (the run started again from 0): compute spent, not in wall_s
+            "lost_attempts": sum("started" in a for a in lost_lines),
+            "lost_wall_s": round(sum(a.get("wall_s", 0.0) for a in lost_lines), 1),
             "evaluations": str(evaluations.relative_to(run_dir)),
             "host": socket.gethostname(), "finished": datetime.datetime.now().isoformat(timespec="seconds"),
         }  # fmt: skip
@@ -334,6 +376,13 @@ def _outcome_line(run: Run, outcome: dict[str, Any]) -> str:
         return f"interrupted {run.key}: stopped by a signal after writing a checkpoint; the same command resumes it"
     if status == "failed":
         return f"FAILED  {run.key}: exit code {outcome['returncode']}, see {outcome['log']}"
+    if status == "lost":
+        return (
+            f"LOST    {run.key}: its log ({outcome['log']}) says a checkpoint was written at step {outcome['step']}, "
+            f"but {outcome['checkpoints']} holds none (checkpoints are gitignored: a new checkout or another machine "
+            "lacks them). Copy that folder back to resume the run, or pass --restart-lost to train it again from "
+            "step 0 (its earlier attempts are kept in attempts_lost.jsonl)"
+        )
     if status == "busy":
         return f"busy    {run.key}: another process is training it; left to that process"
     if status == "skipped":
@@ -342,10 +391,15 @@ def _outcome_line(run: Run, outcome: dict[str, Any]) -> str:
 
 
 def run_suite(
-    suite: Suite, results: str | os.PathLike, runs: list[Run], jobs: int = 1, argv: list[str] | None = None
+    suite: Suite,
+    results: str | os.PathLike,
+    runs: list[Run],
+    jobs: int = 1,
+    argv: list[str] | None = None,
+    restart_lost: bool = False,
 ) -> dict[str, int]:
     """Train ``runs`` (a shard of the suite) ``jobs`` at a time with a progress bar; return how many ended in each
-    status (``done``, ``failed``, ``interrupted``, ...)."""
+    status (``done``, ``failed``, ``interrupted``, ``lost``, ...); ``restart_lost``: see :func:`execute`."""
     if jobs < 1:
         raise SuiteError(f"--jobs must be >= 1, got {jobs}")
     check_runnable(suite)
@@ -364,7 +418,7 @@ def run_suite(
     previous_sigint = signal.getsignal(signal.SIGINT)
     try:
         with tqdm(total=len(runs), initial=len(runs) - len(pending), desc=suite.name, unit="run") as progress:
-            futures = {pool.submit(execute, run, suite, results, zoo_processes): run for run in pending}
+            futures = {pool.submit(execute, run, suite, results, zoo_processes, restart_lost): run for run in pending}
             for future in concurrent.futures.as_completed(futures):
                 run, outcome = futures[future], future.result()
                 counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1

@@ -192,9 +192,15 @@ class AlphaObjective:
     def _train(self, run: Run) -> None:
         """Train ``run`` unless it is finished; wait for it where another process is training it."""
         while True:
-            outcome = execute(run, self.suite, self.args.results, self.zoo_processes)
+            outcome = execute(run, self.suite, self.args.results, self.zoo_processes, self.args.restart_lost)
             if outcome["status"] in ("done", "skipped"):
                 return
+            if outcome["status"] == "lost":
+                raise RuntimeError(
+                    f"{run.key} at alpha {run.hyperparams['asymmetry']}: its log ({outcome['log']}) says a checkpoint "
+                    f"was written at step {outcome['step']}, but {outcome['checkpoints']} holds none; copy it back to "
+                    "resume, or pass --restart-lost to train it again from step 0"
+                )
             if outcome["status"] == "failed":
                 raise RuntimeError(f"training {run.key} at alpha {run.hyperparams['asymmetry']} failed: see {outcome['log']}")
             if outcome["status"] in ("stopped", "interrupted"):  # the retried trial resumes it from its checkpoint
@@ -483,6 +489,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=DEFAULT_CHECKPOINT_FREQ,
         help="steps between the checkpoints an interrupted seed resumes from (0: none, it starts again)",
+    )
+    parser.add_argument(
+        "--restart-lost",
+        action="store_true",
+        help="train again from step 0 the unfinished seeds whose checkpoints are gone (refused otherwise)",
     )
     parser.add_argument("--pruner", choices=("none", "median"), default="none")
     parser.add_argument("--jobs", type=int, default=1, help="seeds of a trial trained at a time (one thread each)")
