@@ -3,7 +3,8 @@
 ``sb3-stabq demo`` trains an agent briefly and prints its evaluated return; ``sb3-stabq bench SUITE.yml`` runs a
 benchmark suite (``zoo_configs/``) as RL Zoo training runs and writes its report; ``sb3-stabq report RESULTS``
 rewrites the report of a results folder; ``sb3-stabq tune-alpha`` runs (or reports) an Optuna study of the
-asymmetry alone, several seeds per trial (``sb3_stabq.bench.tune_alpha``).
+asymmetry alone, several seeds per trial (``sb3_stabq.bench.tune_alpha``); ``sb3-stabq repack-checkpoints PATH``
+rewrites the checkpoints under PATH whose replay-buffer chunks were written in full (``CheckpointStore.repack``).
 """
 
 from __future__ import annotations
@@ -88,6 +89,25 @@ def bench(
     return RESUMABLE_EXIT if counts.get("interrupted") else 0
 
 
+def repack_checkpoints(path: str) -> int:
+    """Repack every checkpoint folder (``checkpoints/`` of a run) under ``path``; the bytes saved."""
+    from pathlib import Path
+
+    from sb3_stabq.common.checkpoint import CheckpointStore
+
+    root = Path(path)
+    if not root.exists():
+        raise FileNotFoundError(f"{path} does not exist: name a run folder, a results folder, or a checkpoints folder")
+    folders = [root] if (root / "buffer").is_dir() else sorted(p.parent for p in root.rglob("buffer") if p.is_dir())
+    saved = 0
+    for folder in folders:
+        before = sum(f.stat().st_size for f in (folder / "buffer").iterdir())
+        saved_here = CheckpointStore(folder).repack()
+        print(f"{folder}: {before / 2**20:.1f} MiB of chunks, {saved_here / 2**20:.1f} MiB saved")
+        saved += saved_here
+    return saved
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="sb3-stabq", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -124,6 +144,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")
     report_parser.add_argument("results", help="a results folder written by `sb3-stabq bench`")
     report_parser.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
+    repack_parser = commands.add_parser(
+        "repack-checkpoints",
+        help="rewrite the checkpoints whose buffer chunks hold every next observation in the smaller encoded form",
+    )
+    repack_parser.add_argument("path", help="a run folder, a results folder, or a checkpoints folder")
     tune_parser = commands.add_parser(
         "tune-alpha", help="an Optuna study of alpha alone (other hyperparameters from the zoo YAML), K seeds per trial"
     )
@@ -158,6 +183,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         except SuiteError as error:
             parser.exit(2, f"sb3-stabq bench: error: {error}\n")
         sys.exit(code)
+    elif args.command == "repack-checkpoints":
+        try:
+            repack_checkpoints(args.path)
+        except FileNotFoundError as error:
+            parser.exit(2, f"sb3-stabq repack-checkpoints: error: {error}\n")
     elif args.command == "report":
         from sb3_stabq.bench.aggregate import write_report
 

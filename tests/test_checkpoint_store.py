@@ -23,6 +23,20 @@ def _fill(buffer, rows, start=0, seed=0):
         buffer.add(obs, obs, rng.normal(size=(n, 2)), rng.normal(size=n), rng.random(n) < 0.1, [{}] * n)
 
 
+def _fill_episodes(buffer, rows, seed=0, episode=4):
+    """Rows as an agent adds them: each next observation is the next row's observation, but at an episode's end
+    (every ``episode`` rows, the environments one row apart), where it is the terminal one."""
+    rng = np.random.default_rng(seed)
+    n, shape = buffer.n_envs, buffer.obs_shape
+    obs = rng.normal(size=(n, *shape))
+    for t in range(rows):
+        next_obs = rng.normal(size=(n, *shape))
+        done = (t + np.arange(n)) % episode == episode - 1
+        after = np.where(done[:, None], rng.normal(size=(n, *shape)), next_obs)  # the reset observation after a done
+        buffer.add(obs, next_obs, rng.normal(size=(n, 2)), rng.normal(size=n), done, [{}] * n)
+        obs = after
+
+
 def _write(text):
     def write(folder):
         (folder / "model.bin").write_bytes(text.encode())
@@ -32,7 +46,8 @@ def _write(text):
 
 def _same(a, b):
     assert (a.pos, a.full) == (b.pos, b.full)
-    for name in ("observations", "actions", "rewards", "dones", "timeouts"):
+    names = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+    for name in (name for name in names if getattr(a, name, None) is not None):
         x, y = getattr(a, name), getattr(b, name)
         if isinstance(x, dict):
             assert all(np.array_equal(x[k], y[k]) for k in x)
@@ -130,3 +145,72 @@ def test_old_checkpoints_and_their_unlisted_chunks_are_pruned(tmp_path):
     assert sorted(p.name for p in tmp_path.glob("step_*")) == ["step_3", "step_4"]
     listed = {c["file"] for s in store.intact() for c in s.manifest["buffer_chunks"]}
     assert {p.name for p in (tmp_path / "buffer").iterdir()} == listed
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_chunks_leave_out_the_next_observations_that_the_next_row_holds(tmp_path, n_envs):
+    buffer = ReplayBuffer(64 * n_envs, OBS, ACT, n_envs=n_envs)  # 64 rows (SB3 divides the size by n_envs)
+    _fill_episodes(buffer, 40)
+    buffer.next_observations[9, 0, 0] = -0.0  # equal (==) to a 0.0 next row, but not the same bits
+    buffer.observations[10, 0, 0] = 0.0
+    store = CheckpointStore(tmp_path)
+    store.save(40, _write("a"), buffer, 40)
+    _fill_episodes(buffer, 30, seed=1)  # wraps around the ring
+    store.save(70, _write("b"), buffer, 70)
+    restored = ReplayBuffer(64 * n_envs, OBS, ACT, n_envs=n_envs)
+    store.latest().restore_buffer(restored)
+    _same(buffer, restored)
+    assert np.signbit(restored.next_observations[9, 0, 0])
+    with np.load(tmp_path / "buffer" / "rows_0_40_0.npz") as chunk:
+        assert "next_observations" not in chunk
+        kept = chunk["next_observations@rows"]
+    # one episode end in 4 rows (any environment's), the -0.0 row, and the chunk's last row
+    ends = {t for t in range(40) for e in range(n_envs) if (t + e) % 4 == 3}
+    assert set(kept.tolist()) == ends | {9, 39}
+
+
+def test_repack_rewrites_full_chunks_and_the_buffer_is_the_same(tmp_path, monkeypatch):
+    import sb3_stabq.common.checkpoint as checkpoint
+
+    wide = spaces.Box(-1, 1, (50,))  # rows large enough that leaving some out outweighs the npz's added members
+    buffer = ReplayBuffer(100, wide, ACT)
+    store = CheckpointStore(tmp_path, keep=2)
+    with monkeypatch.context() as patch:
+        patch.setattr(checkpoint, "_encode_chunk", dict)  # chunks as written before they were encoded
+        _fill_episodes(buffer, 30)
+        store.save(30, _write("a"), buffer, 30)
+        _fill_episodes(buffer, 30, seed=1)
+        store.save(60, _write("b"), buffer, 60)
+    full = {p.name: p.stat().st_size for p in (tmp_path / "buffer").iterdir()}
+    saved = store.repack()
+    packed = {p.name: p.stat().st_size for p in (tmp_path / "buffer").iterdir()}
+    assert sorted(packed) == sorted(name.removesuffix(".npz") + "_packed.npz" for name in full)
+    assert saved == sum(full.values()) - sum(packed.values()) > 0
+    assert store.repack() == 0  # nothing left to repack
+    for checkpoint_ in store.intact():  # every checkpoint, not only the newest, reads back whole
+        restored = ReplayBuffer(100, wide, ACT)
+        checkpoint_.restore_buffer(restored)
+        assert np.array_equal(restored.next_observations[: checkpoint_.rows], buffer.next_observations[: checkpoint_.rows])
+    _fill_episodes(buffer, 10, seed=2)
+    store.save(70, _write("c"), buffer, 70)  # appending to a repacked checkpoint
+    restored = ReplayBuffer(100, wide, ACT)
+    store.latest().restore_buffer(restored)
+    _same(buffer, restored)
+
+
+def test_repack_checkpoints_command_finds_the_runs_checkpoints(tmp_path, monkeypatch, capsys):
+    import sb3_stabq.common.checkpoint as checkpoint
+    from sb3_stabq.cli import main
+
+    buffer = ReplayBuffer(100, spaces.Box(-1, 1, (50,)), ACT)
+    store = CheckpointStore(tmp_path / "runs" / "Env" / "A" / "seed_0" / "checkpoints")
+    _fill_episodes(buffer, 30)
+    with monkeypatch.context() as patch:
+        patch.setattr(checkpoint, "_encode_chunk", dict)
+        store.save(30, _write("a"), buffer, 30)
+    main(["repack-checkpoints", str(tmp_path)])  # a results folder: every run's checkpoints under it
+    assert f"{store.root}: " in capsys.readouterr().out
+    assert [p.name for p in (store.root / "buffer").iterdir()] == ["rows_0_30_0_packed.npz"]
+    with pytest.raises(SystemExit) as exit_info:
+        main(["repack-checkpoints", str(tmp_path / "nowhere")])
+    assert exit_info.value.code == 2 and "does not exist" in capsys.readouterr().err

@@ -10,6 +10,10 @@ A checkpoint is written into ``step_<n>.partial`` and renamed into place once co
 leaves the previous checkpoints untouched; on reading, the newest checkpoint whose files all match their checksums
 is used, and every newer damaged one is reported. The buffer is not rewritten whole each time: each checkpoint
 appends the rows added since the previous one and lists every chunk needed to rebuild the buffer.
+
+A chunk leaves out the next observations that equal the next row's observation (every step but an episode's last,
+with one environment): they are rebuilt, bit for bit, on reading. That halves the chunks of a buffer without
+``optimize_memory_usage`` (:meth:`CheckpointStore.repack` rewrites chunks written before in full).
 """
 
 from __future__ import annotations
@@ -53,6 +57,42 @@ def _buffer_arrays(buffer: ReplayBuffer) -> dict[str, np.ndarray]:
     return arrays
 
 
+def _next_observation_pairs(names: list[str]) -> dict[str, str]:
+    """``next_observations[.key]`` -> ``observations[.key]``, for the buffer arrays that hold both."""
+    pairs = {name: name.replace("next_observations", "observations", 1) for name in names}
+    return {name: obs for name, obs in pairs.items() if name.startswith("next_observations") and obs in names}
+
+
+def _rows_as_bytes(rows: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(rows).view(np.uint8).reshape(len(rows), rows[0:1].nbytes)
+
+
+def _encode_chunk(rows_of: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A chunk's arrays as saved: of each next-observation array, only the rows whose bytes differ from the next
+    row's observation (an episode's last step), and the chunk's last row, as ``NAME@rows`` and ``NAME@values``."""
+    encoded = dict(rows_of)
+    for name, obs_name in _next_observation_pairs(list(rows_of)).items():
+        next_obs, obs = rows_of[name], rows_of[obs_name]
+        kept = np.ones(len(next_obs), dtype=bool)
+        kept[:-1] = (_rows_as_bytes(next_obs[:-1]) != _rows_as_bytes(obs[1:])).any(axis=1)
+        del encoded[name]
+        encoded[f"{name}@rows"], encoded[f"{name}@values"] = np.flatnonzero(kept), next_obs[kept]
+    return encoded
+
+
+def _decode_chunk(data: Any, names: list[str]) -> dict[str, np.ndarray]:
+    """The arrays of a saved chunk (``np.load``), with the next observations that :func:`_encode_chunk` left out."""
+    rows_of = {name: data[name] for name in names if name in data}
+    for name, obs_name in _next_observation_pairs(names).items():
+        if f"{name}@rows" in data:
+            obs = rows_of[obs_name]
+            next_obs = np.empty_like(obs)
+            next_obs[:-1] = obs[1:]
+            next_obs[data[f"{name}@rows"]] = data[f"{name}@values"]
+            rows_of[name] = next_obs
+    return rows_of
+
+
 def _ring_segments(first_row: int, end_row: int, size: int) -> list[tuple[int, int]]:
     """The ``[start, stop)`` index ranges of the ring buffer that hold rows ``first_row .. end_row - 1``."""
     first_row = max(first_row, end_row - size)
@@ -81,9 +121,8 @@ class Checkpoint:
         for chunk in self.manifest["buffer_chunks"]:
             start = chunk["start"]
             with np.load(self.path.parent / "buffer" / chunk["file"]) as data:
-                for name, array in arrays.items():
-                    rows = data[name]
-                    array[start : start + len(rows)] = rows
+                for name, rows in _decode_chunk(data, list(arrays)).items():
+                    arrays[name][start : start + len(rows)] = rows
         buffer.pos = self.rows % buffer.buffer_size
         buffer.full = self.rows >= buffer.buffer_size
 
@@ -192,18 +231,51 @@ class CheckpointStore:
         segments = _ring_segments(since, rows, size)
         if buffer.optimize_memory_usage and rows > 0:  # add() also wrote the next observation into the next slot
             segments.append((rows % size, rows % size + 1))
-        folder = self.root / "buffer"
-        folder.mkdir(parents=True, exist_ok=True)
+        (self.root / "buffer").mkdir(parents=True, exist_ok=True)
         arrays = _buffer_arrays(buffer)
         chunks = list(earlier)
         for part, (start, stop) in enumerate(segments):
             name = f"rows_{since}_{rows}_{part}.npz"
-            partial = folder / f"{name}.partial.npz"
             rows_of = {key: array[start:stop] for key, array in arrays.items()}
-            np.savez(partial, **rows_of)  # type: ignore[arg-type]  # (numpy's stub reads a key as allow_pickle)
-            os.replace(partial, folder / name)
-            chunks.append({"file": name, "start": start, "stop": stop, "sha256": _sha256(folder / name)})
+            chunks.append({"file": name, "start": start, "stop": stop, "sha256": self._write_chunk(name, rows_of)})
         return chunks
+
+    def _write_chunk(self, name: str, rows_of: dict[str, np.ndarray]) -> str:
+        """Write the chunk ``buffer/<name>`` atomically (encoded, :func:`_encode_chunk`); its SHA-256."""
+        folder = self.root / "buffer"
+        partial = folder / f"{name}.partial.npz"
+        np.savez(partial, **_encode_chunk(rows_of))  # type: ignore[arg-type]  # (numpy's stub reads a key as allow_pickle)
+        os.replace(partial, folder / name)
+        return _sha256(folder / name)
+
+    def repack(self) -> int:
+        """Rewrite the chunks written in full (before chunks left out the next observations) in the encoded form,
+        under new names, and point every manifest at them; returns the bytes saved. Each manifest is replaced
+        atomically and a chunk is deleted only once no manifest lists it, so an interrupted repack loses nothing."""
+        folder, saved, renamed = self.root / "buffer", 0, {}
+        for checkpoint in list(self.intact()):
+            for chunk in checkpoint.manifest["buffer_chunks"]:
+                if chunk["file"] in renamed:
+                    continue
+                with np.load(folder / chunk["file"]) as data:
+                    names = list(data.keys())
+                    if not _next_observation_pairs(names):
+                        continue
+                    rows_of = {name: data[name] for name in names}
+                new_name = chunk["file"].removesuffix(".npz") + "_packed.npz"
+                renamed[chunk["file"]] = {**chunk, "file": new_name, "sha256": self._write_chunk(new_name, rows_of)}
+                saved += (folder / chunk["file"]).stat().st_size - (folder / new_name).stat().st_size
+        for _, path in self._folders():
+            try:
+                manifest = json.loads((path / MANIFEST).read_text())
+            except (OSError, json.JSONDecodeError):
+                continue  # a damaged checkpoint, never used
+            manifest["buffer_chunks"] = [renamed.get(chunk["file"], chunk) for chunk in manifest["buffer_chunks"]]
+            (path / f"{MANIFEST}.partial").write_text(json.dumps(manifest, indent=1))
+            os.replace(path / f"{MANIFEST}.partial", path / MANIFEST)
+        for old in renamed:
+            (folder / old).unlink()
+        return saved
 
     def _prune(self) -> None:
         kept, listed = 0, set()
