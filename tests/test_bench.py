@@ -3,6 +3,7 @@ import os
 import pickle
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -232,6 +233,11 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
     assert json.loads((interrupted.directory(results) / "run.json").read_text())["lost_attempts"] == 1  # on record
     assert all(path.stat().st_mtime_ns == stamps[key] for key, path in done.items() if key != interrupted.key)
     assert len((results / "commands.txt").read_text().splitlines()) == 2
+    machines = json.loads((results / "machine.json").read_text())  # keyed by host and CPU: one entry per machine
+    (key, machine), *others = machines.items()
+    assert key == f"{socket.gethostname()}, {machine['cpu']}" and not others
+    first_attempt = json.loads((interrupted.directory(results) / ATTEMPTS).read_text().splitlines()[0])
+    assert first_attempt["cpu"] == machine["cpu"]
 
     # Shards over the shared folder, and a different suite refused rather than mixed in.
     listed = [

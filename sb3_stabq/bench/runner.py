@@ -3,12 +3,12 @@
 Layout of a results folder::
 
     suite.yml                      the suite it holds (a different suite is refused)
-    commands.txt, machine.json     every invocation (command line, host, date) and each host's machine
+    commands.txt, machine.json     every invocation (command line, host, date) and each machine (host and CPU)
     runs/ENV/LABEL/seed_S/         the zoo's log folder: ALGO/ENV_1/evaluations.npz, monitor, config, model
       checkpoints/                 the run's checkpoints (sb3_stabq.common.resume), deleted once it is finished;
                                    a resumed run continues in the zoo's next folder (ALGO/ENV_2, ...), which then
                                    holds the whole run (evaluations, monitor, best model, final model)
-      attempts.jsonl               one line per start: wall time, exit code, peak memory (RSS)
+      attempts.jsonl               one line per start: host and CPU, wall time, exit code, peak memory (RSS)
       attempts_lost.jsonl          the attempts of earlier starts whose progress was lost (the run started again
                                    from step 0), kept for the record of the compute they took
     runs/ENV/LABEL/seed_S/run.json written last: the run is finished (never redone)
@@ -266,7 +266,7 @@ def execute(
         if zoo_processes.stopping:
             return {"status": "stopped"}
         start, started = time.time(), datetime.datetime.now().isoformat(timespec="seconds")
-        _record_attempt(run_dir, {"started": started, "host": socket.gethostname()})
+        _record_attempt(run_dir, {"started": started, "host": socket.gethostname(), "cpu": _cpu_name()})
         with open(log_path, "a") as log:
             if restarted:
                 lost = f"; the progress to the checkpoint of step {lost_step} was lost" if lost_step is not None else ""
@@ -326,18 +326,20 @@ def _link_for_zoo_plots(run: Run, results: str | os.PathLike, zoo_run: Path) -> 
     link.symlink_to(os.path.relpath(zoo_run, link.parent))
 
 
+def _cpu_name() -> str:
+    if Path("/proc/cpuinfo").exists():
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor()
+
+
 def machine_description() -> dict[str, Any]:
     import stable_baselines3
     import torch
 
-    cpu = platform.processor()
-    if Path("/proc/cpuinfo").exists():
-        names = [
-            line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if "model name" in line
-        ]
-        cpu = names[0] if names else cpu
     return {
-        "cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
+        "cpu": _cpu_name(), "cores": os.cpu_count(), "platform": platform.platform(),
         "python": platform.python_version(), "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
     }  # fmt: skip
 
@@ -355,7 +357,9 @@ def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -
     stored.write_text(suite.source)
     machines_file = folder / "machine.json"  # one entry per host: shards may run on several machines
     machines = json.loads(machines_file.read_text()) if machines_file.exists() else {}
-    machines[socket.gethostname()] = machine_description()
+    description = machine_description()
+    # one entry per machine: hosts of one name (a cluster's, a recycled VM's) may be different machines
+    machines[f"{socket.gethostname()}, {description['cpu']}"] = description
     machines_file.write_text(json.dumps(machines, indent=1))
     with open(folder / "commands.txt", "a") as commands:
         stamp = datetime.datetime.now().isoformat(timespec="seconds")
