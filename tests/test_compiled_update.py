@@ -144,3 +144,15 @@ def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
         model.learn(80)
     assert not model._use_compiled and model._n_updates == 30  # every gradient step of steps 50..80 ran, eagerly
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
+
+
+def test_compiled_update_leaves_nothing_behind_per_step():
+    """Every call of the compiled step once created a new torch config patch, whose ContextVar the thread's context
+    kept for good: 0.2-0.6 KB per gradient step, about 0.2 GB over a 1M-step run."""
+    import contextvars
+
+    model = _model("td2gn", True)
+    model.learn(60)  # compiles, and a first update
+    before = len(contextvars.copy_context())
+    model.train(gradient_steps=200, batch_size=32)
+    assert len(contextvars.copy_context()) - before < 5

@@ -70,10 +70,13 @@ def compile_gradient_step(step: F, cuda_graphs: bool, cpp_wrapper: bool = False)
     compiled = th.compile(step, dynamic=False, options=options)
     # PyTorch before 2.13 has no trace_autograd_ops: the graph then breaks at each torch.autograd.grad.
     settings = {"trace_autograd_ops": True} if hasattr(th._dynamo.config, "trace_autograd_ops") else {}
+    # One patch object for every call: each new one creates a ContextVar that the thread's context keeps for good
+    # (0.2-0.6 KB per gradient step, about 0.2 GB over a 1M-step run).
+    dynamo_settings = th._dynamo.config.patch(settings)
 
     @functools.wraps(step)
     def run(*args: Any, **kwargs: Any) -> Any:
-        with th._dynamo.config.patch(settings):
+        with dynamo_settings:
             if cuda_graphs:
                 th.compiler.cudagraph_mark_step_begin()
                 return {key: value.clone() for key, value in compiled(*args, **kwargs).items()}
