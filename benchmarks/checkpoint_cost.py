@@ -1,10 +1,12 @@
 """Write time and disk use of the checkpoints of a 1M-step Humanoid-v4 run (sb3_stabq.common.checkpoint).
 
 A replay buffer of Humanoid-v4's spaces and 1M rows (SB3's ``ReplayBuffer``, float64 observations as the
-environment gives them) is filled ``--every`` rows at a time with random transitions; after each fill one checkpoint
-is written: a model file of TD2GN's size, and the buffer rows added since the previous checkpoint. Reported: the
-seconds of each write, the disk use of the checkpoint folder after each, and the time to find and check the newest
-checkpoint and rebuild the buffer from it (what a resumed run does).
+environment gives them) is filled ``--every`` rows at a time with random transitions laid out as an agent adds them
+(each next observation is the next row's observation, but at the end of an episode of ``--episode-length`` steps,
+whose next observation is the terminal one); after each fill one checkpoint is written: a model file of TD2GN's
+size, and the buffer rows added since the previous checkpoint. Reported: the seconds of each write, the disk use of
+the checkpoint folder after each, and the time to find and check the newest checkpoint and rebuild the buffer from
+it (what a resumed run does).
 
     python benchmarks/checkpoint_cost.py --output benchmarks/results/checkpoint_cost.md
 """
@@ -31,6 +33,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=1_000_000)
     parser.add_argument("--every", type=int, default=50_000, help="rows between checkpoints (checkpoint_freq)")
+    parser.add_argument(
+        "--episode-length",
+        type=int,
+        default=1000,
+        help="steps per episode (Humanoid-v4's time limit; a falling agent's episodes are shorter)",
+    )
     parser.add_argument("--folder", type=Path, default=None, help="where to write (default: a temporary folder)")
     parser.add_argument("--output", type=Path, default=None)
     args = parser.parse_args()
@@ -43,13 +51,22 @@ def main() -> None:
     model_bytes = np.random.default_rng(0).bytes(3 * 1024 * 1024)  # about a TD2GN model with its Adam state
     rng = np.random.default_rng(0)
     rows: list[tuple[int, float, float]] = []
+    following = rng.standard_normal(buffer.observations[0].shape)  # the observation the next fill starts from
     with tempfile.TemporaryDirectory(dir=args.folder) as scratch:
         store = CheckpointStore(Path(scratch) / "checkpoints")
         for end in range(args.every, args.steps + 1, args.every):
             start = end - args.every
-            for name in ("observations", "next_observations", "actions", "rewards"):
+            for name in ("observations", "actions", "rewards"):
                 array = getattr(buffer, name)
                 array[start:end] = rng.standard_normal(array[start:end].shape, dtype=np.float64).astype(array.dtype)
+            # each next observation is the next row's (the last row's: the one the next fill starts from), but an
+            # episode's last step's, a terminal observation of its own
+            buffer.observations[start] = following
+            following = rng.standard_normal(buffer.observations[0].shape)
+            buffer.next_observations[start : end - 1] = buffer.observations[start + 1 : end]
+            buffer.next_observations[end - 1] = following
+            ends = np.arange(start, end)[(np.arange(start, end) + 1) % args.episode_length == 0]
+            buffer.next_observations[ends] = rng.standard_normal(buffer.next_observations[ends].shape)
             buffer.pos = end % args.steps
             buffer.full = end >= args.steps
             began = time.perf_counter()
@@ -63,7 +80,8 @@ def main() -> None:
         restored = ReplayBuffer(args.steps, env.observation_space, env.action_space)
         latest.restore_buffer(restored)
         resume_seconds = time.perf_counter() - began
-        assert np.array_equal(restored.observations[: args.steps : 9973], buffer.observations[: args.steps : 9973])
+        for name in ("observations", "next_observations"):
+            assert np.array_equal(getattr(restored, name), getattr(buffer, name)), name
     buffer_gib = sum(a.nbytes for a in (buffer.observations, buffer.next_observations, buffer.actions)) / 2**30
     lines = [
         "# Checkpoint cost of a 1M-step Humanoid-v4 run",
@@ -73,8 +91,9 @@ def main() -> None:
         f"Machine: {machine()}; the checkpoints on this machine's disk (`/tmp`).",
         "",
         f"Replay buffer: {args.steps} rows of Humanoid-v4 (376 float64 observations twice, 17 actions): about"
-        f" {buffer_gib:.1f} GiB in memory. A checkpoint every {args.every} rows: a 3 MiB model file and the rows added"
-        " since the previous checkpoint.",
+        f" {buffer_gib:.1f} GiB in memory; episodes of {args.episode_length} steps. A checkpoint every {args.every}"
+        " rows: a 3 MiB model file and the rows added since the previous checkpoint (leaving out the next observations"
+        " that the next row holds).",
         "",
         "| checkpoint at step | write s | disk use of the checkpoints, GiB |",
         "|---|---|---|",
