@@ -1,6 +1,7 @@
 """A run with ResumableTraining continues after an interruption: number for number after a crash past a periodic
 checkpoint, and with an exit status that says "resumable" after SIGTERM."""
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -107,6 +108,39 @@ def test_a_run_resumed_after_a_crash_equals_the_uninterrupted_run(tmp_path):
     progress, whole_progress = (pd.read_csv(d / "progress.csv") for d in (second_dir, whole_dir))
     columns = [c for c in whole_progress.columns if not c.startswith("time/")]
     assert progress[columns].equals(whole_progress[columns])
+
+
+def test_a_dm_control_run_resumes_number_for_number(tmp_path):
+    """dm_control's environments (through shimmy) give a legacy ``RandomState`` as their ``np_random``; their
+    resets and evaluations continue from it as from a Generator."""
+    from sb3_stabq.envs import FlattenFloat32Observation, register_optional_envs
+
+    if "shimmy" not in register_optional_envs():
+        pytest.skip("needs the dmc extra")
+
+    def make(folder=None):
+        env = FlattenFloat32Observation(gym.make("dm_control/cartpole-balance-v0"))
+        return DummyVecEnv([lambda: Monitor(env, filename=None if folder is None else str(folder / "0"))])
+
+    def run(folder, checkpoints, crash_at):
+        model = TD2GN("MlpPolicy", make(folder), learning_starts=300, batch_size=32, seed=0, compile_update=False,
+                      policy_kwargs={"net_arch": [16, 16]})  # fmt: skip
+        eval_env = make()
+        eval_env.seed(1)
+        evaluations = EvalCallback(eval_env, eval_freq=1000, n_eval_episodes=1, log_path=str(folder), verbose=0)
+        resume = ResumableTraining(checkpoints, checkpoint_freq=500, verbose=0)
+        with contextlib.suppress(RuntimeError):  # the crash of the first attempt
+            model.learn(3000, callback=[evaluations, resume, _Crash(crash_at)])
+        return model, evaluations, resume
+
+    whole, whole_evaluations, _ = run(tmp_path / "whole", tmp_path / "whole_checkpoints", -1)
+    run(tmp_path / "first", tmp_path / "run", 1500)  # 1000-step episodes: the checkpoint of step 1000, then a crash
+    resumed, resumed_evaluations, resume = run(tmp_path / "second", tmp_path / "run", -1)
+    assert resume.resumed_from == 1000 and resumed.num_timesteps == 3000
+    assert resumed_evaluations.evaluations_timesteps == [1000, 2000, 3000]
+    assert np.array_equal(np.array(resumed_evaluations.evaluations_results), np.array(whole_evaluations.evaluations_results))
+    for ours, theirs in zip(resumed.policy.parameters(), whole.policy.parameters(), strict=True):
+        assert th.equal(ours, theirs)
 
 
 SCRIPT = textwrap.dedent(

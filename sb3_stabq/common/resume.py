@@ -84,8 +84,27 @@ def _callbacks(callback: BaseCallback | None) -> Iterator[BaseCallback]:
             yield from _callbacks(inner)
 
 
+def _random_state(generator: np.random.Generator | np.random.RandomState) -> dict[str, Any]:
+    """The state of an environment's ``np_random``: a Generator's, or a legacy RandomState's (dm_control's, which
+    shimmy's environments give as their ``np_random``)."""
+    if isinstance(generator, np.random.RandomState):
+        return {"random_state": generator.get_state()}
+    return dict(generator.bit_generator.state)
+
+
+def _random_generator(state: dict[str, Any]) -> np.random.Generator | np.random.RandomState:
+    """A new ``np_random`` in ``state`` (from :func:`_random_state`)."""
+    if "random_state" in state:
+        legacy = np.random.RandomState()
+        legacy.set_state(state["random_state"])
+        return legacy
+    generator = np.random.Generator(getattr(np.random, state["bit_generator"])())
+    generator.bit_generator.state = state
+    return generator
+
+
 def _env_random_states(env: VecEnv) -> list[dict[str, Any]]:
-    return [generator.bit_generator.state for generator in env.get_attr("np_random")]
+    return [_random_state(generator) for generator in env.get_attr("np_random")]
 
 
 def _set_env_random_states(env: VecEnv, states: list[dict[str, Any]]) -> None:
@@ -93,9 +112,7 @@ def _set_env_random_states(env: VecEnv, states: list[dict[str, Any]]) -> None:
     that reset would reseed it."""
     env.unwrapped._reset_seeds()
     for index, state in enumerate(states):
-        generator = np.random.Generator(getattr(np.random, state["bit_generator"])())
-        generator.bit_generator.state = state
-        env.set_attr("np_random", generator, indices=[index])
+        env.set_attr("np_random", _random_generator(state), indices=[index])
 
 
 def _monitors(env: VecEnv) -> list[Monitor] | None:
