@@ -2,17 +2,20 @@
 
 import os
 import signal
+import sqlite3
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
 import optuna
 import pytest
 import scipy.stats
+from optuna.storages._heartbeat import HeartbeatThread
 from postgres import postgres_server, server_binaries
 
-from sb3_stabq.bench.tune_alpha import TuneAlphaError, alpha_scores, parse_alphas, report_rows
+from sb3_stabq.bench.tune_alpha import TuneAlphaError, alpha_scores, open_storage, parse_alphas, report_rows
 from sb3_stabq.cli import main as cli_main
 
 GRID = "0.3,0.6,0.9"
@@ -28,15 +31,15 @@ def _command(storage: str, study: str, results, *extra: str) -> list[str]:
     ]  # fmt: skip
 
 
-def _check_complete_study(storage: str, study_name: str, results) -> None:
+def _check_complete_study(storage: str, study_name: str, results, seeds: int = 2) -> None:
     study = optuna.load_study(study_name=study_name, storage=storage)
     complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
     alphas = sorted(trial.params["asymmetry"] for trial in complete)
     assert alphas == parse_alphas(GRID)  # every alpha of the grid, each once
     for trial in complete:
-        assert {"seed_0", "seed_1"} <= set(trial.user_attrs)
-        assert trial.value == pytest.approx(np.mean([trial.user_attrs["seed_0"], trial.user_attrs["seed_1"]]))
-    assert len(list((results / "logs").glob("*.log"))) == 6  # 3 alphas x 2 seeds, one log each
+        scores = [trial.user_attrs[f"seed_{seed}"] for seed in range(seeds)]
+        assert trial.value == pytest.approx(np.mean(scores))
+    assert len(list((results / "logs").glob("*.log"))) == 3 * seeds  # 3 alphas x the seeds, one log each
 
 
 def _run_two_workers(storage: str, study: str, results) -> None:
@@ -66,9 +69,64 @@ def test_two_workers_share_one_postgresql_study(tmp_path):
         _check_complete_study(url, "aql-pendulum", tmp_path / "runs")
 
 
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage is supposed to be used with Study.optimize")
+def test_a_heartbeat_waits_out_another_workers_write_and_survives_a_failed_one(tmp_path, monkeypatch):
+    path = tmp_path / "study.db"
+    storage = open_storage(f"sqlite:///{path}", heartbeat_s=1)
+    study = optuna.create_study(storage=storage, study_name="beats")
+    trial_id = study.ask()._trial_id
+    # another worker holds the write lock for 6 s, longer than SQLite's default wait of 5 s
+    writer = sqlite3.connect(path, isolation_level=None, check_same_thread=False)
+    writer.execute("BEGIN EXCLUSIVE")
+    threading.Timer(6.0, writer.execute, args=("COMMIT",)).start()
+    started = time.time()
+    storage.record_heartbeat(trial_id)
+    assert time.time() - started >= 5.5 and storage._get_stale_trial_ids(study._study_id) == []
+    # a write that fails anyway (here: the first one) does not end the heartbeats, which Optuna's thread would
+    calls = []
+    record = optuna.storages.RDBStorage.record_heartbeat
+
+    def fails_once(self, trial_id):
+        calls.append(time.time())
+        if len(calls) == 1:
+            raise optuna.exceptions.StorageInternalError("database is locked")
+        record(self, trial_id)
+
+    monkeypatch.setattr(optuna.storages.RDBStorage, "record_heartbeat", fails_once)
+    beats = HeartbeatThread(trial_id, storage)
+    beats.start()
+    time.sleep(2.5)
+    beats.join()
+    assert len(calls) >= 3
+
+
+def test_a_worker_whose_trial_another_worker_failed_goes_on_and_completes_the_grid(tmp_path):
+    storage, results = f"sqlite:///{tmp_path / 'study.db'}", tmp_path / "runs"
+    command = _command(storage, "failed-under-it", results, "--alphas", "0.3,0.6", "--seeds", "1")
+    worker = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # fail its first trial while it trains, as another worker's stale sweep would
+        try:
+            study = optuna.load_study(study_name="failed-under-it", storage=storage)
+            running = study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
+        except Exception:  # the worker is still creating the study
+            running = []
+        if running:
+            study._storage.set_trial_state_values(running[0]._trial_id, state=optuna.trial.TrialState.FAIL)
+            break
+        time.sleep(0.1)
+    output, errors = worker.communicate(timeout=600)
+    assert worker.returncode == 0, output[-2000:] + errors[-2000:]
+    assert "another worker failed it as stale" in errors
+    study = optuna.load_study(study_name="failed-under-it", storage=storage)
+    complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert sorted(trial.params["asymmetry"] for trial in complete) == [0.3, 0.6]
+    assert len(list((results / "logs").glob("*.log"))) == 2  # 2 alphas x 1 seed
+
+
 def test_a_killed_worker_leaves_a_study_that_the_rerun_completes(tmp_path):
     storage, results = f"sqlite:///{tmp_path / 'study.db'}", tmp_path / "runs"
-    command = _command(storage, "killed", results, "--heartbeat", "1")
+    command = _command(storage, "killed", results, "--heartbeat", "1", "--seeds", "1")
     worker = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while not list(results.glob("runs/*/*/seed_0/*/*")) and time.time() < deadline:  # the first run is training
@@ -83,7 +141,7 @@ def test_a_killed_worker_leaves_a_study_that_the_rerun_completes(tmp_path):
     study = optuna.load_study(study_name="killed", storage=storage)
     states = [t.state for t in study.get_trials()]
     assert states.count(optuna.trial.TrialState.FAIL) == 1 and optuna.trial.TrialState.RUNNING not in states
-    _check_complete_study(storage, "killed", results)
+    _check_complete_study(storage, "killed", results, seeds=1)
     finished = subprocess.run(command, capture_output=True, text=True, timeout=120)  # a third call trains nothing
     assert "every alpha of the grid is finished" in finished.stdout
 

@@ -35,6 +35,7 @@ import datetime
 import json
 import math
 import signal
+import sys
 import time
 import warnings
 from collections.abc import Sequence
@@ -58,8 +59,10 @@ from sb3_stabq.zoo.study import open_storage as zoo_storage
 TABLE_3_1_GRID = (0.1, 0.2, 0.4, 0.5, 0.6, 0.7, 0.9, 0.99)
 ALPHA_LOW, ALPHA_HIGH = 0.001, 0.999  # the search space of alpha; the grid must lie in it
 TUNED_ALGOS = ("aql", "td2gn")
-HEARTBEAT_INTERVAL_S, MAX_RETRY = 30, 3
+HEARTBEAT_INTERVAL_S, MAX_RETRY, SQLITE_LOCK_TIMEOUT_S = 30, 3, 60.0
 POLL_S = 2.0
+# what Optuna says when a trial of this worker was failed by another one (as stale) while it trained
+TAKEN_OVER = ("has already finished and can not be updated", "Cannot tell a FAIL trial")
 
 
 class TuneAlphaError(ValueError):
@@ -97,7 +100,7 @@ def open_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
     open a fresh database together may race to create its tables: the one that loses retries.
     """
     import optuna
-    from optuna.storages import RDBStorage, RetryFailedTrialCallback
+    from optuna.storages import RetryFailedTrialCallback
 
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)  # heartbeats are "experimental"
 
@@ -107,10 +110,14 @@ def open_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
     # Optuna >= 4.9: RetryHeartbeatStaleTrialCallback / heartbeat_stale_trial_callback; before: RetryFailed...
     name = "heartbeat_stale_trial_callback" if _retry_class() is not RetryFailedTrialCallback else "failed_trial_callback"
     callbacks: dict[str, Any] = {name: _retry_class()(max_retry=MAX_RETRY)}
+    # SQLite: wait for another worker's write this long before "database is locked" (pysqlite's default is 5 s)
+    engine_kwargs = {"connect_args": {"timeout": SQLITE_LOCK_TIMEOUT_S}} if url.startswith("sqlite") else {}
     attempt = 0
     while True:
         try:
-            return RDBStorage(url, heartbeat_interval=heartbeat_s, grace_period=4 * heartbeat_s, **callbacks)
+            return _storage_class()(
+                url, engine_kwargs, heartbeat_interval=heartbeat_s, grace_period=4 * heartbeat_s, **callbacks
+            )
         except Exception as error:  # sqlalchemy's errors for a bad URL, a missing driver, a server that is not there
             # Workers starting together on a fresh database race to create Optuna's tables: the loser finds them made.
             # (PostgreSQL says UniqueViolation; SQLite "UNIQUE constraint failed", e.g. on alembic_version)
@@ -122,6 +129,27 @@ def open_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
                 ) from error
             time.sleep(0.5 + 0.5 * attempt)
             attempt += 1
+
+
+def _storage_class() -> Any:
+    """Optuna's RDBStorage whose heartbeats outlive a failed write.
+
+    Optuna records heartbeats in a thread that dies at the first exception (SQLite's "database is locked" while the
+    other worker writes, a dropped PostgreSQL connection). The trial then looks stale after the grace period, and another
+    worker fails it although it is still training. Here a failed heartbeat is reported and the next one is tried.
+    """
+    from optuna.storages import RDBStorage
+
+    class HeartbeatSurvivingRDBStorage(RDBStorage):
+        def record_heartbeat(self, trial_id: int) -> None:
+            try:
+                super().record_heartbeat(trial_id)
+            except Exception as error:  # the next heartbeat retries; a storage that stays down fails the trial itself
+                print(
+                    f"tune-alpha: a heartbeat of trial {trial_id} was not recorded ({type(error).__name__})", file=sys.stderr
+                )
+
+    return HeartbeatSurvivingRDBStorage
 
 
 def _iqm(scores: Sequence[float]) -> float:
@@ -302,7 +330,11 @@ def tune(args: argparse.Namespace) -> Any:
 
     retry = _retry_class()(max_retry=MAX_RETRY)
 
+    finished = 0  # trials this worker ran to the end (an interrupted optimize() goes on with the rest of n_trials)
+
     def after_trial(study: Any, trial: Any) -> None:
+        nonlocal finished
+        finished += 1
         if trial.state == optuna.trial.TrialState.FAIL:
             retry(study, trial)  # the same alpha again (its finished seeds are kept)
         if args.sampler == "grid" and _waiting(study) == 0:
@@ -316,7 +348,22 @@ def tune(args: argparse.Namespace) -> Any:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)  # a killed worker fails its trial on its way out
     try:
-        study.optimize(objective, n_trials=args.n_trials, callbacks=[after_trial], catch=(RuntimeError,))
+        while True:
+            try:
+                left = None if args.n_trials is None else args.n_trials - finished
+                study.optimize(objective, n_trials=left, callbacks=[after_trial], catch=(RuntimeError,))
+                break
+            except (optuna.exceptions.UpdateFinishedTrialError, ValueError) as error:
+                # Another worker took this worker's trial for stale and failed it: Optuna then refuses the trial's
+                # report or its result. Its retry has the same alpha and resumes the seeds trained here, so go on
+                # with the study rather than end this worker with a traceback.
+                if not any(sign in str(error) for sign in TAKEN_OVER):
+                    raise
+                print(f"tune-alpha: {error} (another worker failed it as stale); going on", file=sys.stderr)
+                if args.sampler == "grid":
+                    _requeue_unfinished_grid(study)
+                    if _waiting(study) == 0:
+                        break
     finally:
         signal.signal(signal.SIGTERM, previous)
     return study
