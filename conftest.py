@@ -10,7 +10,11 @@ def pytest_configure(config):
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
+# Files whose tests start training subprocesses (10 s to 2 minutes each, against about a second for most tests).
+SUBPROCESS_HEAVY = ("test_bench.py", "test_tune_alpha.py", "test_zoo.py", "test_enjoy.py", "test_memory.py", ".ipynb")
+
+
 def pytest_collection_modifyitems(config, items):
-    # Longest first (the learning checks take minutes, most tests a second), so that the two workers of
-    # `-n auto` end together instead of one waiting for the other's last learning check.
-    items.sort(key=lambda item: item.get_closest_marker("learning") is None)
+    # Longest first (the learning checks take minutes, then the tests that train in subprocesses), so that the two
+    # workers of `-n auto` end together instead of one waiting for the other's last long test.
+    items.sort(key=lambda item: (item.get_closest_marker("learning") is None, not item.path.name.endswith(SUBPROCESS_HEAVY)))
