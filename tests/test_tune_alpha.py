@@ -107,7 +107,7 @@ def test_a_worker_whose_trial_another_worker_failed_goes_on_and_completes_the_gr
     deadline = time.time() + 120
     while time.time() < deadline:  # fail its first trial while it trains, as another worker's stale sweep would
         try:
-            study = optuna.load_study(study_name="failed-under-it", storage=storage)
+            study = optuna.load_study(study_name="failed-under-it", storage=open_storage(storage))  # waits out locks
             running = study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
         except Exception:  # the worker is still creating the study
             running = []
