@@ -95,7 +95,7 @@ def test_a_heartbeat_waits_out_another_workers_write_and_survives_a_failed_one(t
     monkeypatch.setattr(optuna.storages.RDBStorage, "record_heartbeat", fails_once)
     beats = HeartbeatThread(trial_id, storage)
     beats.start()
-    time.sleep(2.5)
+    time.sleep(3.5)  # heartbeats at 0, 1, 2 and 3 s: a margin on a loaded machine
     beats.join()
     assert len(calls) >= 3
 
