@@ -50,6 +50,12 @@ def logged_values(log: str, key: str) -> list[tuple[int, float]]:
     return sorted(found.items())
 
 
+def at_step(steps: np.ndarray, values: np.ndarray, step: int) -> float:
+    """The first logged value at or after ``step`` (``nan`` if the run logged none that late)."""
+    index = np.searchsorted(steps, step)
+    return float(values[index]) if index < len(steps) else float("nan")
+
+
 def fmt(estimate: tuple[float, float, float]) -> str:
     return f"{estimate[0]:.1f} [{estimate[1]:.1f}, {estimate[2]:.1f}]"
 
@@ -124,8 +130,9 @@ def main() -> None:
     figure, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 3.6), squeeze=False)
     lines += [
         "",
-        "| environment | seed | alpha at the first adjustment | at 5e4 steps | final alpha |",
-        "|---|---|---|---|---|",
+        "| environment | seed | alpha at the first adjustment | peak alpha (step) | at 5e4 steps | final alpha | "
+        "q_bias at the first adjustment | q_bias at 3e4, 5e4 steps | first step with q_bias < 0 |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for axis, env in zip(axes[0], envs, strict=True):
         for run in (run for run in suite.runs() if run.env == env):
@@ -134,9 +141,16 @@ def main() -> None:
             if not values:
                 continue
             steps, alphas = np.array(values).T
+            bias_steps, biases = np.array(logged_values(log.read_text(), "train/q_bias")).T
             axis.plot(steps, alphas, label=f"seed {run.seed}")
-            middle = alphas[np.searchsorted(steps, 50_000)] if steps[-1] >= 50_000 else float("nan")
-            lines.append(f"| {env} | {run.seed} | {alphas[0]:.3f} | {middle:.3f} | {alphas[-1]:.3f} (step {int(steps[-1])}) |")
+            peak = int(np.argmax(alphas))
+            negative = bias_steps[biases < 0]
+            lines.append(
+                f"| {env} | {run.seed} | {alphas[0]:.3f} | {alphas[peak]:.3f} ({int(steps[peak])}) | "
+                f"{at_step(steps, alphas, 50_000):.3f} | {alphas[-1]:.3f} (step {int(steps[-1])}) | {biases[0]:.2f} | "
+                f"{at_step(bias_steps, biases, 30_000):.2f}, {at_step(bias_steps, biases, 50_000):.2f} | "
+                f"{int(negative[0]) if negative.size else 'none'} |"
+            )
         if env == CHEETAH_RUN:
             axis.axhline(best_alpha, color="black", linestyle=":", label=f"grid's best alpha {best_alpha:g}")
         axis.axhline(0.5, color="grey", linewidth=0.5)
