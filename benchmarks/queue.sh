@@ -9,10 +9,24 @@
 # the other lane) moves on to the next suite instead of idling until the last run of the first one ends.
 # Stop it with `kill -TERM -- -<pid>`: every running run writes a checkpoint and the lanes exit with 75
 # ("interrupted, resumable"); the same command resumes. BENCH_ARGS is passed on to every `sb3-stabq bench`
-# (e.g. BENCH_ARGS=--restart-lost: train again the runs whose checkpoints did not come with this checkout).
+# (e.g. BENCH_ARGS=--restart-lost: train again the runs whose checkpoints did not come with this checkout;
+# BENCH_ARGS="--labels A,B": only those labels' runs).
+#
+# CODE=<commit> trains with the package as it was at that commit (a detached `git worktree` in
+# ${TMPDIR:-/tmp}/sb3-stabq-code/<commit>, put first on PYTHONPATH), while the suites and results stay in this
+# checkout: the package can then change here while a suite trains without changing what its remaining runs compute.
+# Each run records the commit it trained with (run.json "commits").
 set -u
 lanes=$1
 shift
+if [ -n "${CODE:-}" ]; then
+    code_dir="${TMPDIR:-/tmp}/sb3-stabq-code/$(git rev-parse --verify "$CODE^{commit}")" || exit 2
+    if [ ! -d "$code_dir" ]; then
+        git worktree add --detach "$code_dir" "$CODE" || exit 2
+    fi
+    export PYTHONPATH="$code_dir${PYTHONPATH:+:$PYTHONPATH}"
+    echo "training with the package of $CODE: $code_dir"
+fi
 lane() {
     trap 'true' TERM INT  # outlive the runner's checkpoints (a trapped signal waits for the foreground runner)
     for suite in "$@"; do

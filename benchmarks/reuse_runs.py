@@ -4,7 +4,8 @@
         TARGET_LABEL --env ENV
 
 Each seed's run folder and log are copied; its ``run.json`` keeps the original record and adds ``reused_from``
-(the source folder and label). The two runs must be the same training: the same zoo algorithm, hyperparameter
+(the source folder and label; for a run trained before runs recorded their commit, ``committed_in``: the commit that
+added its record). The two runs must be the same training: the same zoo algorithm, hyperparameter
 overrides, budget and evaluation, which is checked. The target runner then links the copies for the zoo's plots
 and skips them as finished.
 """
@@ -14,17 +15,20 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import subprocess
 from pathlib import Path
 
 from sb3_stabq.bench.runner import DONE_FILE, prepare_results
 from sb3_stabq.bench.suite import Run, Suite, load_suite
 
 
-def _same_training(source: Suite, target: Suite, source_label: str, target_label: str) -> None:
+def _same_training(source: Suite, target: Suite, source_label: str, target_label: str, env: str) -> None:
     differences = [
         name
         for name, a, b in [
-            ("algorithm and hyperparameters", source.algorithms[source_label], target.algorithms[target_label]),
+            ("algorithm", source.algorithms[source_label][0], target.algorithms[target_label][0]),
+            ("hyperparameters", source.hyperparams_of(source_label, env), target.hyperparams_of(target_label, env)),
+            ("environment", env in source.envs_of(source_label), env in target.envs_of(target_label)),
             ("n_timesteps", source.n_timesteps, target.n_timesteps),
             ("eval_freq", source.eval_freq, target.eval_freq),
             ("eval_episodes", source.eval_episodes, target.eval_episodes),
@@ -33,7 +37,17 @@ def _same_training(source: Suite, target: Suite, source_label: str, target_label
         if a != b
     ]
     if differences:
-        raise SystemExit(f"{source_label} of {source.name} and {target_label} of {target.name} differ in {differences}")
+        raise SystemExit(
+            f"{source_label} of {source.name} and {target_label} of {target.name} differ on {env} in {differences}"
+        )
+
+
+def _commit_that_added(path: Path) -> str | None:
+    done = subprocess.run(
+        ["git", "log", "--diff-filter=A", "--format=%H", "--", path.name], cwd=path.parent, capture_output=True, text=True
+    )
+    commits = done.stdout.split()
+    return commits[-1] if done.returncode == 0 and commits else None
 
 
 def main() -> None:
@@ -43,10 +57,10 @@ def main() -> None:
     parser.add_argument("--env", required=True)
     args = parser.parse_args()
     source, target = load_suite(args.source_suite), load_suite(args.target_suite)
-    _same_training(source, target, args.source_label, args.target_label)
+    _same_training(source, target, args.source_label, args.target_label, args.env)
     prepare_results(target, args.target_results, ["reuse_runs.py", *vars(args).values()])
     for seed in sorted(set(source.seeds) & set(target.seeds)):
-        algo, hyperparams = source.algorithms[args.source_label]
+        algo, hyperparams = source.algorithms[args.source_label][0], source.hyperparams_of(args.source_label, args.env)
         old = Run(args.source_label, algo, args.env, seed, hyperparams).directory(args.source_results)
         new = Run(args.target_label, algo, args.env, seed, hyperparams).directory(args.target_results)
         if not (old / DONE_FILE).exists():
@@ -57,7 +71,10 @@ def main() -> None:
         shutil.rmtree(new, ignore_errors=True)
         shutil.copytree(old, new, symlinks=True)
         record = json.loads((old / DONE_FILE).read_text())
-        record.update(label=args.target_label, reused_from={"results": args.source_results, "label": args.source_label})
+        reused_from = {"results": args.source_results, "label": args.source_label}
+        if "commits" not in record:  # trained before runs recorded their commit: the commit that added its record
+            reused_from["committed_in"] = _commit_that_added(old / DONE_FILE)
+        record.update(label=args.target_label, reused_from=reused_from)
         (new / DONE_FILE).write_text(json.dumps(record, indent=1))
         log_name = f"{args.env.replace('/', '_')}__{{}}__seed_{seed}.log"
         old_log = Path(args.source_results) / "logs" / log_name.format(args.source_label)

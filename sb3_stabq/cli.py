@@ -53,13 +53,22 @@ def bench(
     report: bool,
     checkpoint_freq: int | None = None,
     restart_lost: bool = False,
+    labels: str | None = None,
 ) -> int:
     """Run a suite (or one shard of it); write the report once every run of the suite is finished. Exit status: 0
     every run of the shard finished, 1 some failed or lost their checkpoints (and were not ``restart_lost``),
-    :data:`RESUMABLE_EXIT` interrupted (the same command resumes)."""
+    :data:`RESUMABLE_EXIT` interrupted (the same command resumes). ``labels``: comma-separated labels, to train
+    only their runs (e.g. a screen before the runs that depend on it)."""
     from sb3_stabq.bench.aggregate import write_report
     from sb3_stabq.bench.runner import is_done, run_suite, train_command
-    from sb3_stabq.bench.suite import load_suite, parse_checkpoint_freq, parse_shard, shard, shard_from_environment
+    from sb3_stabq.bench.suite import (
+        SuiteError,
+        load_suite,
+        parse_checkpoint_freq,
+        parse_shard,
+        shard,
+        shard_from_environment,
+    )
     from sb3_stabq.common.resume import RESUMABLE_EXIT
     from sb3_stabq.zoo import register
 
@@ -70,7 +79,13 @@ def bench(
     if checkpoint_freq is not None:
         suite = dataclasses.replace(suite, checkpoint_freq=parse_checkpoint_freq(checkpoint_freq, "--checkpoint-freq"))
     folder = results or f"results/{suite.name}"
-    runs = shard(suite.runs(), *parse_shard(shard_text or shard_from_environment()))
+    chosen = None
+    if labels is not None:
+        chosen = [label.strip() for label in labels.split(",") if label.strip()]
+        unknown = sorted(set(chosen) - set(suite.labels))
+        if unknown or not chosen:
+            raise SuiteError(f"--labels {labels!r}: {unknown or 'no label'} not among the suite's labels {suite.labels}")
+    runs = shard(suite.runs(chosen), *parse_shard(shard_text or shard_from_environment()))
     if dry_run:
         for run in runs:
             state = "done" if is_done(run, folder) else "todo"
@@ -139,6 +154,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         action="store_true",
         help="train again from step 0 the unfinished runs whose checkpoints are gone (refused otherwise)",
     )
+    bench_parser.add_argument("--labels", default=None, help="A,B: train only the runs of these labels")
     bench_parser.add_argument("--dry-run", action="store_true", help="list the runs and their zoo commands")
     bench_parser.add_argument("--no-report", action="store_true", help="do not write the report at the end")
     report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")
@@ -179,6 +195,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 not args.no_report,
                 args.checkpoint_freq,
                 args.restart_lost,
+                args.labels,
             )
         except SuiteError as error:
             parser.exit(2, f"sb3-stabq bench: error: {error}\n")

@@ -70,6 +70,91 @@ def test_suite_runs_and_hyperparams():
     assert suite.runs()[0].hyperparams == {"learning_starts": 100, "asymmetry": 0.7}
 
 
+def test_a_label_may_run_on_some_environments_with_overrides_for_one():
+    algorithms = {
+        "A": {"algo": "td2gn", "envs": ["Hopper-v4"], "hyperparams": {"tau": 0.02}},
+        "B": {"algo": "td3", "env_hyperparams": {"Pendulum-v1": {"noise_std": 0.2, "learning_starts": 5}}},
+    }
+    suite = parse_suite(suite_text(envs=["Pendulum-v1", "Hopper-v4"], seeds=1, algorithms=algorithms), "s.yml")
+    assert [run.key for run in suite.runs()] == ["B/Pendulum-v1/seed 0", "A/Hopper-v4/seed 0", "B/Hopper-v4/seed 0"]
+    by_key = {run.key: run.hyperparams for run in suite.runs()}
+    assert by_key["B/Pendulum-v1/seed 0"] == {"learning_starts": 5, "noise_std": 0.2}
+    assert by_key["B/Hopper-v4/seed 0"] == {"learning_starts": 100}
+    assert by_key["A/Hopper-v4/seed 0"] == {"learning_starts": 100, "tau": 0.02}
+    assert [run.key for run in suite.runs(["A"])] == ["A/Hopper-v4/seed 0"]
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ({"algo": "td3", "envs": ["Hopper-v4"]}, "envs must be a non-empty list of the suite's envs"),
+        ({"algo": "td3", "envs": []}, "envs must be a non-empty list"),
+        ({"algo": "td3", "env_hyperparams": {"Hopper-v4": {"tau": 1}}}, "unknown key\\(s\\) \\['Hopper-v4'\\]"),
+        ({"algo": "td3", "env_hyperparams": {"Pendulum-v1": 3}}, "env_hyperparams.Pendulum-v1 must be a mapping"),
+    ],
+)
+def test_bad_environment_subsets_say_what_to_change(spec, message):
+    with pytest.raises(SuiteError, match=message):
+        parse_suite(suite_text(algorithms={"X": spec}), "s.yml")
+
+
+def test_a_suite_extends_another_only_by_adding_runs():
+    from sb3_stabq.bench.suite import extends
+
+    old = parse_suite(suite_text(), "s.yml")
+    added_label = parse_suite(suite_text(algorithms={**VALID["algorithms"], "C": {"algo": "aql"}}), "s.yml")
+    added_seed = parse_suite(suite_text(seeds=3), "s.yml")
+    changed = parse_suite(
+        suite_text(algorithms={"TD2GN": {"algo": "td2gn", "hyperparams": {"tau": 1}}, "TD3": {"algo": "td3"}}), "s.yml"
+    )
+    longer = parse_suite(suite_text(budget={"n_timesteps": 600, "eval_freq": 150, "eval_episodes": 2}), "s.yml")
+    assert extends(added_label, old) and extends(added_seed, old) and extends(old, old)
+    assert not extends(changed, old) and not extends(longer, old) and not extends(old, added_label)
+
+
+def test_results_folder_accepts_an_extended_suite_and_refuses_a_changed_one(tmp_path):
+    from sb3_stabq.bench.runner import prepare_results
+
+    old = parse_suite(suite_text(), "s.yml")
+    prepare_results(old, tmp_path, ["sb3-stabq", "bench"])
+    extended = parse_suite(suite_text(algorithms={**VALID["algorithms"], "C": {"algo": "aql"}}), "s.yml")
+    prepare_results(extended, tmp_path, ["sb3-stabq", "bench"])
+    assert (tmp_path / "suite.yml").read_text() == extended.source
+    assert "replaced by an extension" in (tmp_path / "commands.txt").read_text()
+    changed = parse_suite(suite_text(hyperparams={"learning_starts": 50}), "s.yml")
+    with pytest.raises(SuiteError, match="changes the command of some of its runs"):
+        prepare_results(changed, tmp_path, ["sb3-stabq", "bench"])
+
+
+def test_code_version_is_this_checkouts_commit_and_says_whether_the_package_differs():
+    from sb3_stabq.bench.runner import code_version
+
+    root = Path(__file__).resolve().parent.parent
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout")
+    status = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=no", "--", "sb3_stabq"], cwd=root, capture_output=True, text=True
+    )
+    assert code_version() == {"commit": head.stdout.strip(), "dirty": bool(status.stdout.strip())}
+
+
+def test_bench_labels_filter_the_runs_and_refuse_unknown_ones(tmp_path, capsys):
+    from sb3_stabq.cli import main
+
+    path = tmp_path / "s.yml"
+    path.write_text(suite_text())
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", str(path), "--results", str(tmp_path / "r"), "--dry-run", "--labels", "TD3"])
+    assert exit_info.value.code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in lines] == ["todo  TD3/Pendulum-v1/seed 0", "todo  TD3/Pendulum-v1/seed 1"]
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", str(path), "--dry-run", "--labels", "TD3,Nope"])
+    assert exit_info.value.code == 2
+    assert "['Nope'] not among the suite's labels" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("count", [1, 2, 3, 5])
 def test_shards_are_disjoint_and_cover_the_suite(count):
     runs = parse_suite(suite_text(seeds=5), "s.yml").runs()

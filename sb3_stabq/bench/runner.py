@@ -42,7 +42,7 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
-from sb3_stabq.bench.suite import Run, Suite, SuiteError
+from sb3_stabq.bench.suite import Run, Suite, SuiteError, extends, parse_suite
 from sb3_stabq.common.resume import RESUMABLE_EXIT
 
 DONE_FILE = "run.json"
@@ -141,11 +141,11 @@ def check_runnable(suite: Suite) -> None:
         if env not in gym.registry:
             raise SuiteError(f"{suite.name}: environment {env!r} is not registered; install its extra or fix the id")
     for label, (algo, _) in suite.algorithms.items():
-        for env in suite.envs:
+        for env in suite.envs_of(label):
             if zoo_hyperparams_entry(algo, env) is None:
                 raise SuiteError(
                     f"{suite.name}: no RL Zoo hyperparameters for {algo} on {env} (algorithm {label}); "
-                    f"add an entry to {algo}.yml or remove the pair from the suite"
+                    f"add an entry to {algo}.yml, or leave {env} out of the label's `envs`"
                 )
 
 
@@ -266,7 +266,7 @@ def execute(
         if zoo_processes.stopping:
             return {"status": "stopped"}
         start, started = time.time(), datetime.datetime.now().isoformat(timespec="seconds")
-        _record_attempt(run_dir, {"started": started, "host": socket.gethostname(), "cpu": _cpu_name()})
+        _record_attempt(run_dir, {"started": started, "host": socket.gethostname(), "cpu": _cpu_name(), **code_version()})
         with open(log_path, "a") as log:
             if restarted:
                 lost = f"; the progress to the checkpoint of step {lost_step} was lost" if lost_step is not None else ""
@@ -307,6 +307,9 @@ def execute(
             "lost_attempts": sum("started" in a for a in lost_lines),
             "lost_wall_s": round(sum(a.get("wall_s", 0.0) for a in lost_lines), 1),
             "evaluations": str(evaluations.relative_to(run_dir)),
+            # the package's commit of every attempt (one run can span commits only by resuming across them)
+            "commits": sorted({a["commit"] for a in starts if a.get("commit")}),
+            "dirty": any(a.get("dirty", False) for a in starts),
             "host": socket.gethostname(), "finished": datetime.datetime.now().isoformat(timespec="seconds"),
         }  # fmt: skip
         (run_dir / DONE_FILE).write_text(json.dumps(record, indent=1))
@@ -324,6 +327,26 @@ def _link_for_zoo_plots(run: Run, results: str | os.PathLike, zoo_run: Path) -> 
     if link.is_symlink():
         link.unlink()
     link.symlink_to(os.path.relpath(zoo_run, link.parent))
+
+
+def code_version() -> dict[str, Any]:
+    """The git commit of the package that trains (``commit``; ``None`` outside a git checkout) and whether its
+    files differ from that commit (``dirty``: uncommitted changes under ``sb3_stabq/``, the algorithms and their zoo
+    hyperparameters), so that a run records the code that computed it."""
+    import sb3_stabq
+
+    package = Path(sb3_stabq.__file__).resolve().parent
+
+    def git(*arguments: str) -> str | None:
+        try:
+            done = subprocess.run(["git", *arguments], cwd=package, capture_output=True, text=True, timeout=30)
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no", "--", ".") if commit else None
+    return {"commit": commit, "dirty": bool(status)}
 
 
 def _cpu_name() -> str:
@@ -349,11 +372,15 @@ def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -
     folder = Path(results)
     folder.mkdir(parents=True, exist_ok=True)
     stored = folder / "suite.yml"
+    extended = False
     if stored.exists() and stored.read_text() != suite.source:
-        raise SuiteError(
-            f"{folder} holds the results of a different suite (see {stored}); pass another --results folder, "
-            "or move that one away to start over"
-        )
+        if not extends(suite, parse_suite(stored.read_text(), str(stored))):
+            raise SuiteError(
+                f"{folder} holds the results of a different suite (see {stored}): this one changes the command of some "
+                "of its runs or their budget. Pass another --results folder, or move that one away to start over "
+                "(a suite may only add labels, environments or seeds to the runs of the folder's)"
+            )
+        extended = True
     stored.write_text(suite.source)
     machines_file = folder / "machine.json"  # one entry per host: shards may run on several machines
     machines = json.loads(machines_file.read_text()) if machines_file.exists() else {}
@@ -363,6 +390,8 @@ def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -
     machines_file.write_text(json.dumps(machines, indent=1))
     with open(folder / "commands.txt", "a") as commands:
         stamp = datetime.datetime.now().isoformat(timespec="seconds")
+        if extended:
+            commands.write(f"{stamp} {socket.gethostname()}: suite.yml replaced by an extension of it (runs added)\n")
         commands.write(f"{stamp} {socket.gethostname()}: {' '.join([Path(argv[0]).name, *argv[1:]])}\n")
 
 

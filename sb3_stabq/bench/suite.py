@@ -12,9 +12,14 @@ A suite is a YAML file (see ``zoo_configs/``)::
     algorithms:
       TD2: {algo: td2gn, hyperparams: {policy_kwargs: "dict(critic_norm=None)"}}
       TD2GN: {algo: td2gn}
+      TD3: {algo: td3, envs: [Navigation2D-v0],           # optional: only these of the suite's environments
+            env_hyperparams: {Navigation2D-v0: {noise_std: 0.2}}}   # optional: for one environment only
 
 Every (algorithm label, environment, seed) is one RL Zoo training run; ``hyperparams`` entries override the
-algorithm's zoo YAML entry for that environment, as ``rl_zoo3 train -params`` does. Every ``checkpoint_freq`` steps
+algorithm's zoo YAML entry for that environment, as ``rl_zoo3 train -params`` does, and ``env_hyperparams`` override
+those for one environment (an environment the zoo has no tuned entry for, such as a DMC task for SB3's TD3). A label
+with ``envs`` runs only on those environments. A suite may later grow by new labels, environments or seeds (see
+:func:`extends`): its finished runs stay valid as long as none of their commands change. Every ``checkpoint_freq`` steps
 (default :data:`DEFAULT_CHECKPOINT_FREQ`) a run writes a checkpoint it resumes from when it is interrupted
 (``sb3_stabq.common.resume``); a checkpoint changes nothing in the run's numbers.
 """
@@ -31,7 +36,7 @@ import yaml
 SUITE_KEYS = {"name", "envs", "seeds", "budget", "hyperparams", "algorithms", "q_overestimation", "score_bounds"}
 BUDGET_KEYS = {"n_timesteps", "eval_freq", "eval_episodes", "checkpoint_freq"}
 DEFAULT_CHECKPOINT_FREQ = 50_000
-ALGORITHM_KEYS = {"algo", "hyperparams"}
+ALGORITHM_KEYS = {"algo", "hyperparams", "envs", "env_hyperparams"}
 Q_KEYS = {"eval_freq", "n_eval_episodes"}
 
 
@@ -71,19 +76,41 @@ class Suite:
     score_bounds: dict[str, tuple[float, float]]
     source: str
     checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ
+    algorithm_envs: dict[str, list[str]] = dataclasses.field(default_factory=dict)
+    env_hyperparams: dict[str, dict[str, dict[str, Any]]] = dataclasses.field(default_factory=dict)
 
     @property
     def labels(self) -> list[str]:
         return list(self.algorithms)
 
-    def runs(self) -> list[Run]:
-        """Every run, environment-major then seed then label, so that an interrupted suite has whole seeds."""
+    def envs_of(self, label: str) -> list[str]:
+        """The environments ``label`` runs on: its ``envs``, else every environment of the suite."""
+        return self.algorithm_envs.get(label, self.envs)
+
+    def hyperparams_of(self, label: str, env: str) -> dict[str, Any]:
+        """The overrides of ``label``'s zoo entry on ``env``: its ``hyperparams``, then its ``env_hyperparams[env]``."""
+        return {**self.algorithms[label][1], **self.env_hyperparams.get(label, {}).get(env, {})}
+
+    def runs(self, labels: list[str] | None = None) -> list[Run]:
+        """Every run (of ``labels`` only, when given), environment-major then seed then label, so that an interrupted
+        suite has whole seeds."""
         return [
-            Run(label, algo, env, seed, hyperparams)
+            Run(label, algo, env, seed, self.hyperparams_of(label, env))
             for env in self.envs
             for seed in self.seeds
-            for label, (algo, hyperparams) in self.algorithms.items()
+            for label, (algo, _) in self.algorithms.items()
+            if env in self.envs_of(label) and (labels is None or label in labels)
         ]
+
+
+def extends(new: Suite, old: Suite) -> bool:
+    """Whether ``new`` keeps every run of ``old`` as it was (the same budget, evaluation and zoo command) and only adds
+    runs: new labels, environments or seeds. A results folder of ``old`` may then be reopened with ``new``."""
+    same_budget = (new.n_timesteps, new.eval_freq, new.eval_episodes, new.q_overestimation, new.checkpoint_freq) == (
+        old.n_timesteps, old.eval_freq, old.eval_episodes, old.q_overestimation, old.checkpoint_freq
+    )  # fmt: skip
+    new_runs = {run.key: run for run in new.runs()}
+    return same_budget and all(new_runs.get(run.key) == run for run in old.runs())
 
 
 def _mapping(value: Any, where: str, allowed: set[str], path: str) -> dict[str, Any]:
@@ -148,6 +175,8 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
     if not isinstance(algorithms, dict) or not algorithms:
         raise SuiteError(f"{path}: 'algorithms' must map labels to {{algo: ..., hyperparams: ...}}, got {algorithms!r}")
     parsed: dict[str, tuple[str, dict[str, Any]]] = {}
+    algorithm_envs: dict[str, list[str]] = {}
+    env_hyperparams: dict[str, dict[str, dict[str, Any]]] = {}
     for label, spec in algorithms.items():
         if not isinstance(label, str) or not label or "/" in label or label.startswith("."):
             raise SuiteError(f"{path}: algorithm label {label!r} must be a non-empty name without '/'")
@@ -163,6 +192,19 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
         if not isinstance(own, dict):
             raise SuiteError(f"{path}: algorithms.{label}.hyperparams must be a mapping, got {own!r}")
         parsed[label] = (algo, {**shared, **own})
+        if "envs" in spec:
+            subset = spec["envs"]
+            if not isinstance(subset, list) or not subset or any(env not in envs for env in subset):
+                raise SuiteError(
+                    f"{path}: algorithms.{label}.envs must be a non-empty list of the suite's envs {envs}, got {subset!r}"
+                )
+            algorithm_envs[label] = [env for env in envs if env in subset]
+        per_env = _mapping(spec.get("env_hyperparams") or {}, f"algorithms.{label}.env_hyperparams", set(envs), path)
+        for env, overrides in per_env.items():
+            if not isinstance(overrides, dict):
+                raise SuiteError(f"{path}: algorithms.{label}.env_hyperparams.{env} must be a mapping, got {overrides!r}")
+        if per_env:
+            env_hyperparams[label] = per_env
     q_overestimation = None
     if data.get("q_overestimation") is not None:
         q = _mapping(data["q_overestimation"], "'q_overestimation'", Q_KEYS, path)
@@ -180,8 +222,9 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
         score_bounds[env] = (float(pair[0]), float(pair[1]))
     name = data.get("name") or Path(path).stem
     return Suite(
-        name, envs, seeds, n_timesteps, eval_freq, eval_episodes, parsed, q_overestimation, score_bounds, text, checkpoints
-    )
+        name, envs, seeds, n_timesteps, eval_freq, eval_episodes, parsed, q_overestimation, score_bounds, text, checkpoints,
+        algorithm_envs, env_hyperparams,
+    )  # fmt: skip
 
 
 def load_suite(path: str | os.PathLike, known_algos: set[str] | None = None) -> Suite:
