@@ -74,6 +74,8 @@ def main() -> None:
         reused_from = {"results": args.source_results, "label": args.source_label}
         if "commits" not in record:  # trained before runs recorded their commit: the commit that added its record
             reused_from["committed_in"] = _commit_that_added(old / DONE_FILE)
+        if "reused_from" in record:  # itself a copy: keep where that came from
+            reused_from["earlier"] = record["reused_from"]
         record.update(label=args.target_label, reused_from=reused_from)
         (new / DONE_FILE).write_text(json.dumps(record, indent=1))
         log_name = f"{args.env.replace('/', '_')}__{{}}__seed_{seed}.log"
