@@ -2,6 +2,8 @@
 
 import os
 
+import pytest
+
 
 def pytest_configure(config):
     # The notebooks' kernels inherit this environment: train at a tiny budget, on one thread (two workers share
@@ -10,11 +12,14 @@ def pytest_configure(config):
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-# Files whose tests start training subprocesses (10 s to 2 minutes each, against about a second for most tests).
-SUBPROCESS_HEAVY = ("test_bench.py", "test_tune_alpha.py", "test_zoo.py", "test_enjoy.py", "test_memory.py", ".ipynb")
+TIERS = ("learning", "integration", "conformance")
 
 
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects by these markers
 def pytest_collection_modifyitems(config, items):
-    # Longest first (the learning checks take minutes, then the tests that train in subprocesses), so that the two
+    for item in items:
+        if item.path.suffix == ".ipynb":  # nbmake runs each notebook in a kernel process of its own
+            item.add_marker("integration")
+    # Longest first (the learning checks take minutes, the integration tests tens of seconds), so that the two
     # workers of `-n auto` end together instead of one waiting for the other's last long test.
-    items.sort(key=lambda item: (item.get_closest_marker("learning") is None, not item.path.name.endswith(SUBPROCESS_HEAVY)))
+    items.sort(key=lambda item: [item.get_closest_marker(tier) is None for tier in TIERS])

@@ -1,6 +1,6 @@
 """Two rules for ``asymmetry="auto"``, measured before choosing one (issue 23).
 
-- ``calibration``: the package's rule (``sb3_stabq.common.asymmetry``): alpha follows the critic's bias against the
+- ``calibration``: the package's rule (``sb3_stabq.update.asymmetry``): alpha follows the critic's bias against the
   discounted returns observed in the replay buffer (after ACC, Dorka et al. 2022).
 - ``bandit``: a prototype, here only: EXP3 over the fixed alphas {0.3, 0.5, 0.7, 0.9}, rewarded by the change of the
   mean episode return between two adjustments (after TOP, Moskovitz et al. 2021, which picks its optimism per
@@ -28,7 +28,7 @@ from contenders import machine, write_report
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_stabq import TD2GN
-from sb3_stabq.common import asymmetry as auto
+from sb3_stabq.update import asymmetry as auto
 
 ARMS = (0.3, 0.5, 0.7, 0.9)
 EXP3_RATE = 0.3

@@ -1,4 +1,4 @@
-"""Write time and disk use of the checkpoints of a 1M-step Humanoid-v4 run (sb3_stabq.common.checkpoint).
+"""Write time and disk use of the checkpoints of a 1M-step Humanoid-v4 run (sb3_stabq.infra.checkpoint).
 
 A replay buffer of Humanoid-v4's spaces and 1M rows (SB3's ``ReplayBuffer``, float64 observations as the
 environment gives them) is filled ``--every`` rows at a time with random transitions laid out as an agent adds them
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from contenders import machine, write_report
 
-from sb3_stabq.common.checkpoint import CheckpointStore
+from sb3_stabq.infra.checkpoint import CheckpointStore
 
 
 def _disk_bytes(folder: Path) -> int:

@@ -17,7 +17,7 @@ OURS = ("td2gn", "aql", "saclite", "saclite-cnf", "saclite-vql")
 SB3 = ("sb3-td3", "sb3-sac")
 SBX = ("sbx-td3", "sbx-sac")
 SACLITE_POLICIES = {"saclite": "MlpPolicy", "saclite-cnf": "CNFPolicy", "saclite-vql": "VQLPolicy"}
-# One thread for torch (and for JAX, SBX), as in the SPEC's throughput protocol.
+# One thread for torch (and for JAX, SBX), as in the throughput measurements of docs/guide/performance.md (one thread each).
 ONE_THREAD = {
     "OMP_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",

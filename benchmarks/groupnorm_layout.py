@@ -5,7 +5,7 @@ contiguous features with a horizontal vector reduction. The alternative design k
 ``(members, features, batch)``, so that a group's reduction runs across the batch with vertical vector adds.
 Same numbers (checked below); this measures whether the layout pays on this CPU (one thread, (2, 256, 256)). Beside
 them, eager: the batch-major ``F.layer_norm`` and the package's native AVX-512 GroupNorm kernel
-(``sb3_stabq.common.native``), the two choices of the eager update; and the forward alone of each.
+(``sb3_stabq.networks.native``), the two choices of the eager update; and the forward alone of each.
 
     python benchmarks/groupnorm_layout.py --output benchmarks/results/groupnorm_layout.md
 """
@@ -20,7 +20,7 @@ import torch as th
 import torch.nn.functional as F
 from contenders import machine, write_report
 
-from sb3_stabq.common import native
+from sb3_stabq.networks import native
 
 MEMBERS, BATCH, WIDTH, GROUPS = 2, 256, 256, 16
 

@@ -30,7 +30,7 @@ from typing import Any
 from contenders import ONE_THREAD, OURS, SB3, machine, make_model
 
 from sb3_stabq.bench.runner import claim
-from sb3_stabq.common.memory import heap_mb, rss_mb
+from sb3_stabq.infra.memory import heap_mb, rss_mb
 
 PLAN = {
     "dm_control/walker-walk-v0": [*OURS, *SB3],

@@ -107,7 +107,7 @@ def _bf16(step: Any) -> Any:
 
 def measure_update(config: str, mode: str, updates: int) -> dict[str, float]:
     """Milliseconds of one TD2GN gradient step (``train`` without the environment) and its fp32 FLOP bound."""
-    from sb3_stabq.common.compile import compile_gradient_step
+    from sb3_stabq.update.compile import compile_gradient_step
 
     env_id, policy_kwargs = UPDATE_CONFIGS[config]
     model = _warm_model("td2gn", env_id, policy_kwargs, compile_update=mode != "eager")
@@ -146,7 +146,7 @@ def update_flops(model: Any, batch: int = 256) -> tuple[int, tuple[int, int, int
     """
     from torch import nn
 
-    from sb3_stabq.common.ensemble import EnsembleLinear
+    from sb3_stabq.networks.ensemble import EnsembleLinear
 
     critic_layers = [m for m in model.critic.modules() if isinstance(m, EnsembleLinear)]
     critic = sum(2 * batch * m.n_members * m.in_features * m.out_features for m in critic_layers)

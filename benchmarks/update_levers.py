@@ -3,7 +3,7 @@ their ``train()`` calls interleaved (A B A B ...), so that the machine's slow ph
 
 Levers (HalfCheetah-v4, batch 256, [256, 256], one thread, ``model.train(gradient_steps=50)`` per call):
 
-- ``native-eager``: the native GroupNorm kernel (``sb3_stabq.common.native``) in the eager update;
+- ``native-eager``: the native GroupNorm kernel (``sb3_stabq.networks.native``) in the eager update;
 - ``native-compiled``: the same kernel inside the compiled update (``native.IN_COMPILED_UPDATE``);
 - ``cpp-wrapper``: Inductor's C++ wrapper around the compiled graph's kernels (``compile_gradient_step(cpp_wrapper=)``);
 - ``bf16-critic``: a prototype, not in the package: the critic ensemble's matmuls in bfloat16 (AMX here) with float32
@@ -48,7 +48,7 @@ _fp32_forward: Any = None
 
 
 def _without_native(model: Any) -> None:
-    from sb3_stabq.common.layers import FeatureGroupNorm
+    from sb3_stabq.networks.layers import FeatureGroupNorm
 
     for module in model.policy.modules():
         if isinstance(module, FeatureGroupNorm):
@@ -57,8 +57,8 @@ def _without_native(model: Any) -> None:
 
 def measure_pair(lever: str, algo: str, rounds: int, updates: int) -> dict[str, Any]:
     """Median ms per update of A (without the lever) and B (with it), over ``rounds`` interleaved calls."""
-    from sb3_stabq.common import native
-    from sb3_stabq.common.compile import compile_gradient_step
+    from sb3_stabq.networks import native
+    from sb3_stabq.update.compile import compile_gradient_step
 
     compiled = lever != "native-eager"
     a, b = (_warm_model(algo, ENV_ID, {}, compile_update=compiled) for _ in range(2))
@@ -66,7 +66,7 @@ def measure_pair(lever: str, algo: str, rounds: int, updates: int) -> dict[str, 
     if lever.startswith("native"):
         _without_native(a)
     if lever == "bf16-critic":
-        from sb3_stabq.common.ensemble import EnsembleLinear
+        from sb3_stabq.networks.ensemble import EnsembleLinear
 
         global _fp32_forward
         _fp32_forward = EnsembleLinear.forward
@@ -109,7 +109,7 @@ def measure_collection(name: str, steps: int = 3000, samples: int = 500) -> dict
 
 def measure_compile(cpp_wrapper: bool) -> dict[str, float]:
     """Seconds of the first compiled gradient step of TD2GN in this process."""
-    from sb3_stabq.common.compile import compile_gradient_step
+    from sb3_stabq.update.compile import compile_gradient_step
 
     model = _warm_model("td2gn", ENV_ID, {}, compile_update=True)
     model._compiled_step = compile_gradient_step(model._gradient_step, cuda_graphs=False, cpp_wrapper=cpp_wrapper)

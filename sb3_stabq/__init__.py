@@ -4,9 +4,9 @@ from importlib.metadata import PackageNotFoundError, version
 
 import sb3_stabq.envs  # noqa: F401  (registers Navigation{n}D-v0)
 from sb3_stabq.aql import AQL
-from sb3_stabq.common.off_policy import ModelLoadError, NonFiniteLossError
 from sb3_stabq.saclite import SACLite
 from sb3_stabq.td2gn import TD2GN
+from sb3_stabq.update.off_policy import ModelLoadError, NonFiniteLossError
 
 try:
     __version__ = version("sb3-stabq")

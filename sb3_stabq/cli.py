@@ -69,7 +69,7 @@ def bench(
         shard,
         shard_from_environment,
     )
-    from sb3_stabq.common.resume import RESUMABLE_EXIT
+    from sb3_stabq.infra.resume import RESUMABLE_EXIT
     from sb3_stabq.zoo import register
 
     register()
@@ -108,7 +108,7 @@ def repack_checkpoints(path: str) -> int:
     """Repack every checkpoint folder (``checkpoints/`` of a run) under ``path``; the bytes saved."""
     from pathlib import Path
 
-    from sb3_stabq.common.checkpoint import CheckpointStore
+    from sb3_stabq.infra.checkpoint import CheckpointStore
 
     root = Path(path)
     if not root.exists():
@@ -123,10 +123,59 @@ def repack_checkpoints(path: str) -> int:
     return saved
 
 
-def main(argv: Sequence[str] | None = None) -> None:
+def _demo_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    demo(args.algo, args.env, args.timesteps, args.seed, args.learning_starts, args.asymmetry)
+
+
+def _bench_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    from sb3_stabq.bench.suite import SuiteError
+
+    try:
+        code = bench(
+            args.suite,
+            args.results,
+            args.jobs,
+            args.shard,
+            args.dry_run,
+            not args.no_report,
+            args.checkpoint_freq,
+            args.restart_lost,
+            args.labels,
+        )
+    except SuiteError as error:
+        parser.exit(2, f"sb3-stabq bench: error: {error}\n")
+    sys.exit(code)
+
+
+def _report_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    from sb3_stabq.bench.aggregate import write_report
+
+    print(write_report(args.results, reps=args.reps))
+
+
+def _repack_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    try:
+        repack_checkpoints(args.path)
+    except FileNotFoundError as error:
+        parser.exit(2, f"sb3-stabq repack-checkpoints: error: {error}\n")
+
+
+def _tune_alpha_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    from sb3_stabq.bench.tune_alpha import TuneAlphaError
+    from sb3_stabq.bench.tune_alpha import main as tune_alpha
+
+    try:
+        tune_alpha(args)
+    except TuneAlphaError as error:
+        parser.exit(2, f"sb3-stabq tune-alpha: error: {error}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sb3-stabq`` parser; each subcommand's parser names its handler (``handler``)."""
     parser = argparse.ArgumentParser(prog="sb3-stabq", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     demo_parser = commands.add_parser("demo", help="train briefly on an embedded environment and evaluate")
+    demo_parser.set_defaults(handler=_demo_command)
     demo_parser.add_argument("--algo", choices=ALGORITHMS, default="td2gn")
     demo_parser.add_argument("--env", default="Pendulum-v1", help="a Gymnasium id with a Box action space")
     demo_parser.add_argument("--timesteps", type=int, default=15_000)
@@ -134,6 +183,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     demo_parser.add_argument("--asymmetry", type=float, default=None, help="alpha of the critic loss (AQL default 0.6)")
     demo_parser.add_argument("--seed", type=int, default=0)
     bench_parser = commands.add_parser("bench", help="run a benchmark suite (zoo_configs/*.yml) as RL Zoo training runs")
+    bench_parser.set_defaults(handler=_bench_command)
     bench_parser.add_argument("suite", help="the suite's YAML file")
     bench_parser.add_argument("--results", default=None, help="results folder (default results/SUITE_NAME), shareable")
     bench_parser.add_argument("--jobs", type=int, default=1, help="runs trained at a time (one torch thread each)")
@@ -158,57 +208,29 @@ def main(argv: Sequence[str] | None = None) -> None:
     bench_parser.add_argument("--dry-run", action="store_true", help="list the runs and their zoo commands")
     bench_parser.add_argument("--no-report", action="store_true", help="do not write the report at the end")
     report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")
+    report_parser.set_defaults(handler=_report_command)
     report_parser.add_argument("results", help="a results folder written by `sb3-stabq bench`")
     report_parser.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
     repack_parser = commands.add_parser(
         "repack-checkpoints",
         help="rewrite the checkpoints whose buffer chunks hold every next observation in the smaller encoded form",
     )
+    repack_parser.set_defaults(handler=_repack_command)
     repack_parser.add_argument("path", help="a run folder, a results folder, or a checkpoints folder")
     tune_parser = commands.add_parser(
         "tune-alpha", help="an Optuna study of alpha alone (other hyperparameters from the zoo YAML), K seeds per trial"
     )
+    tune_parser.set_defaults(handler=_tune_alpha_command)
     from sb3_stabq.bench.tune_alpha import add_arguments
 
     add_arguments(tune_parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command == "tune-alpha":
-        from sb3_stabq.bench.tune_alpha import TuneAlphaError
-        from sb3_stabq.bench.tune_alpha import main as tune_alpha
-
-        try:
-            tune_alpha(args)
-        except TuneAlphaError as error:
-            parser.exit(2, f"sb3-stabq tune-alpha: error: {error}\n")
-    elif args.command == "demo":
-        demo(args.algo, args.env, args.timesteps, args.seed, args.learning_starts, args.asymmetry)
-    elif args.command == "bench":
-        from sb3_stabq.bench.suite import SuiteError
-
-        try:
-            code = bench(
-                args.suite,
-                args.results,
-                args.jobs,
-                args.shard,
-                args.dry_run,
-                not args.no_report,
-                args.checkpoint_freq,
-                args.restart_lost,
-                args.labels,
-            )
-        except SuiteError as error:
-            parser.exit(2, f"sb3-stabq bench: error: {error}\n")
-        sys.exit(code)
-    elif args.command == "repack-checkpoints":
-        try:
-            repack_checkpoints(args.path)
-        except FileNotFoundError as error:
-            parser.exit(2, f"sb3-stabq repack-checkpoints: error: {error}\n")
-    elif args.command == "report":
-        from sb3_stabq.bench.aggregate import write_report
-
-        print(write_report(args.results, reps=args.reps))
+    args.handler(args, parser)
 
 
 if __name__ == "__main__":

@@ -15,8 +15,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
 from sb3_stabq import AQL, TD2GN, SACLite
-from sb3_stabq.common import asymmetry as auto
-from sb3_stabq.common.asymmetry import asymmetry_step, monte_carlo_returns, parse_asymmetry, relative_q_bias
+from sb3_stabq.update import asymmetry as auto
+from sb3_stabq.update.asymmetry import asymmetry_step, monte_carlo_returns, parse_asymmetry, relative_q_bias
 
 
 @pytest.mark.parametrize(
@@ -145,6 +145,7 @@ def test_compiled_update_reads_alpha_without_recompiling():
             assert losses[1] == pytest.approx(losses[0], rel=1e-4), alpha
 
 
+@pytest.mark.integration
 def test_the_zoo_accepts_asymmetry_auto(tmp_path):
     command = [
         sys.executable, "-m", "sb3_stabq.zoo", "train", "--algo", "aql", "--env", "Pendulum-v1", "-n", "300",

@@ -24,7 +24,7 @@ from sb3_stabq.bench.aggregate import (
 )
 from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, has_checkpoint
 from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
-from sb3_stabq.common.resume import RESUMABLE_EXIT
+from sb3_stabq.infra.resume import RESUMABLE_EXIT
 
 VALID = {
     "envs": ["Pendulum-v1"],
@@ -275,6 +275,7 @@ def bench(*args, cwd):
     return subprocess.run([sys.executable, "-m", "sb3_stabq.cli", "bench", *args], cwd=cwd, capture_output=True, text=True)
 
 
+@pytest.mark.integration
 def test_runner_trains_resumes_restarts_and_reports(tmp_path):
     suite_file = tmp_path / "tiny.yml"
     suite_file.write_text(suite_text(q_overestimation={"eval_freq": 150, "n_eval_episodes": 1}))
@@ -348,6 +349,7 @@ def zoo_processes_of(results):
     return found
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("whom", ["group", "runner", "runner twice"])
 def test_interrupt_stops_the_suite_and_keeps_nothing_half_done(tmp_path, whom):
     suite_file = tmp_path / "slow.yml"
@@ -428,6 +430,7 @@ def assert_resumed_whole(run_dir, log, killed, n_timesteps=2000, eval_freq=400):
     return resumed[0]
 
 
+@pytest.mark.integration
 def test_checkpoint_freq_from_the_command_line(tmp_path, capsys):
     from sb3_stabq.cli import main
 
@@ -444,6 +447,7 @@ def test_checkpoint_freq_from_the_command_line(tmp_path, capsys):
     assert exit_info.value.code == 2 and "--checkpoint-freq must be a number of steps" in capsys.readouterr().err
 
 
+@pytest.mark.integration
 def test_a_sigkilled_run_resumes_with_exactly_its_budget(tmp_path):
     suite_file = tmp_path / "resumable.yml"
     suite_file.write_text(suite_text(**RESUMABLE))
@@ -461,6 +465,7 @@ def test_a_sigkilled_run_resumes_with_exactly_its_budget(tmp_path):
     assert assert_resumed_whole(run.directory(results), log, killed=1) >= checkpoint
 
 
+@pytest.mark.integration
 def test_a_run_whose_checkpoints_are_gone_is_refused_and_restarted_only_on_request(tmp_path):
     """A new checkout (or another machine) has the run folder and its log but not the gitignored checkpoints: the
     runner must not start the run again from 0 on its own, and when asked to, it keeps the lost attempts' record."""
@@ -494,6 +499,7 @@ def test_a_run_whose_checkpoints_are_gone_is_refused_and_restarted_only_on_reque
     assert not any(line.startswith("Resumed from step") for line in log.splitlines())
 
 
+@pytest.mark.integration
 def test_slurm_script_passes_sigterm_on_and_requeues_and_the_requeued_task_resumes(tmp_path):
     """The path of a preempted Slurm task, without Slurm: SIGTERM to the batch script (``--signal=B:TERM``), the runner
     and its zoo run checkpoint and exit 75, the script requeues its job; the requeued script resumes the run."""

@@ -7,7 +7,7 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.logger import configure
 
 from sb3_stabq import TD2GN
-from sb3_stabq.common.callbacks import QOverestimationCallback, discounted_return
+from sb3_stabq.infra.callbacks import QOverestimationCallback, discounted_return
 
 
 class ConstantRewardEnv(gym.Env):

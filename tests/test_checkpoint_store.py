@@ -1,11 +1,11 @@
-"""The checkpoint store (sb3_stabq.common.checkpoint): atomic, checked, and the replay buffer appended, not rewritten."""
+"""The checkpoint store (sb3_stabq.infra.checkpoint): atomic, checked, and the replay buffer appended, not rewritten."""
 
 import numpy as np
 import pytest
 from gymnasium import spaces
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 
-from sb3_stabq.common.checkpoint import CheckpointError, CheckpointStore
+from sb3_stabq.infra.checkpoint import CheckpointError, CheckpointStore
 
 OBS = spaces.Box(-1, 1, (3,))
 ACT = spaces.Box(-1, 1, (2,))
@@ -170,7 +170,7 @@ def test_chunks_leave_out_the_next_observations_that_the_next_row_holds(tmp_path
 
 
 def test_repack_rewrites_full_chunks_and_the_buffer_is_the_same(tmp_path, monkeypatch):
-    import sb3_stabq.common.checkpoint as checkpoint
+    import sb3_stabq.infra.checkpoint as checkpoint
 
     wide = spaces.Box(-1, 1, (50,))  # rows large enough that leaving some out outweighs the npz's added members
     buffer = ReplayBuffer(100, wide, ACT)
@@ -199,7 +199,7 @@ def test_repack_rewrites_full_chunks_and_the_buffer_is_the_same(tmp_path, monkey
 
 
 def test_repack_checkpoints_command_finds_the_runs_checkpoints(tmp_path, monkeypatch, capsys):
-    import sb3_stabq.common.checkpoint as checkpoint
+    import sb3_stabq.infra.checkpoint as checkpoint
     from sb3_stabq.cli import main
 
     buffer = ReplayBuffer(100, spaces.Box(-1, 1, (50,)), ACT)

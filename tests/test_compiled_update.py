@@ -10,7 +10,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 
 from sb3_stabq import AQL, TD2GN, NonFiniteLossError, SACLite
-from sb3_stabq.common.compile import AUTO_COMPILE_MIN_STEPS
+from sb3_stabq.update.compile import AUTO_COMPILE_MIN_STEPS
 
 SMALL = {"learning_starts": 50, "batch_size": 32, "policy_kwargs": {"net_arch": [32, 32]}, "seed": 0}
 
@@ -128,7 +128,7 @@ def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
     """E.g. a compile-cache file left empty by an interrupted compilation: warn, train on eagerly, lose nothing."""
     from torch._dynamo.exc import BackendCompilerFailed
 
-    from sb3_stabq.common import off_policy
+    from sb3_stabq.update import off_policy
 
     def broken(step, cuda_graphs, cpp_wrapper):
         def run(*args):

@@ -4,8 +4,8 @@ import pytest
 import torch as th
 from torch import nn
 
-from sb3_stabq.common.ensemble import EnsembleLinear, EnsembleMLP, EnsembleResidualMLP
-from sb3_stabq.common.layers import FeatureGroupNorm, group_count, make_norm, normalized_mlp
+from sb3_stabq.networks.ensemble import EnsembleLinear, EnsembleMLP, EnsembleResidualMLP
+from sb3_stabq.networks.layers import FeatureGroupNorm, group_count, make_norm, normalized_mlp
 
 
 def test_group_norm_equals_torch_group_norm_without_affine():

@@ -1,14 +1,14 @@
 import pytest
 import torch as th
 
-from sb3_stabq.common.asymmetry import parse_asymmetry
-from sb3_stabq.common.losses import (
+from sb3_stabq.update.asymmetry import parse_asymmetry
+from sb3_stabq.update.losses import (
     actor_q_loss,
     asymmetric_td_loss,
     ensemble_critic_loss,
+    ensemble_min_td_target,
     entropy_coef_loss,
     max_entropy_actor_loss,
-    twin_min_td_target,
 )
 
 
@@ -48,7 +48,7 @@ def test_twin_min_target_takes_minimum_and_stops_at_termination():
     next_q = th.tensor([[[5.0], [1.0]], [[3.0], [2.0]]])
     rewards = th.tensor([[1.0], [1.0]])
     dones = th.tensor([[0.0], [1.0]])
-    target = twin_min_td_target(rewards, dones, 0.5, next_q)
+    target = ensemble_min_td_target(rewards, dones, 0.5, next_q)
     assert th.allclose(target, th.tensor([[1.0 + 0.5 * 3.0], [1.0]]))
 
 

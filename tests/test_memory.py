@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from sb3_stabq import AQL, TD2GN, SACLite
-from sb3_stabq.common.memory import heap_mb, rss_mb
+from sb3_stabq.infra.memory import heap_mb, rss_mb
 
 SMALL = dict(learning_starts=50, batch_size=32, buffer_size=2_000, policy_kwargs=dict(net_arch=[32, 32], norm_groups=4))
 ALGORITHMS = {
@@ -50,7 +50,7 @@ torch.set_num_threads(1)
 import gymnasium as gym
 import sb3_stabq.envs
 from sb3_stabq import TD2GN
-from sb3_stabq.common.memory import heap_mb, rss_mb
+from sb3_stabq.infra.memory import heap_mb, rss_mb
 sb3_stabq.envs.register_optional_envs()
 env = sb3_stabq.envs.FlattenFloat32Observation(gym.make("dm_control/walker-walk-v0"))
 model = TD2GN("MlpPolicy", env, learning_starts=500, seed=0)
@@ -61,6 +61,7 @@ print(json.dumps({"before": before, "after": {"rss": rss_mb(), **heap_mb()}}))
 """
 
 
+@pytest.mark.integration
 def test_walker_walk_memory_does_not_grow_with_updates():
     pytest.importorskip("shimmy")
     result = subprocess.run([sys.executable, "-c", _WALKER], capture_output=True, text=True, timeout=600, check=False)

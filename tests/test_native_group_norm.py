@@ -1,4 +1,4 @@
-"""The native GroupNorm kernel (width 256, groups of 16; sb3_stabq.common.native) computes what nn.GroupNorm computes,
+"""The native GroupNorm kernel (width 256, groups of 16; sb3_stabq.networks.native) computes what nn.GroupNorm computes,
 forward and backward, and the torch formulation takes over where the kernel does not apply."""
 
 import platform
@@ -7,8 +7,8 @@ import pytest
 import torch as th
 from torch import nn
 
-from sb3_stabq.common import native
-from sb3_stabq.common.layers import FeatureGroupNorm
+from sb3_stabq.networks import native
+from sb3_stabq.networks.layers import FeatureGroupNorm
 
 needs_kernel = pytest.mark.skipif(not native.available(), reason="the native kernel needs an AVX-512 CPU and a compiler")
 

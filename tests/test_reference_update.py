@@ -12,7 +12,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch import nn
 
 from sb3_stabq import AQL, TD2GN
-from sb3_stabq.common.ensemble import EnsembleLinear
+from sb3_stabq.networks.ensemble import EnsembleLinear
 
 OBS, ACT, BATCH = 5, 3, 64
 

@@ -7,7 +7,7 @@ import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_stabq import TD2GN, SACLite
-from sb3_stabq.common.ensemble import EnsembleLinear, EnsembleMLP, EnsembleResidualBlock, ResidualMLP
+from sb3_stabq.networks.ensemble import EnsembleLinear, EnsembleMLP, EnsembleResidualBlock, ResidualMLP
 
 SMALL_BLOCKS = {"actor_arch": "residual", "n_blocks": 2, "residual_widths": (64, 32)}
 

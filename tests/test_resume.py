@@ -19,8 +19,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_stabq import TD2GN
-from sb3_stabq.common.callbacks import QOverestimationCallback
-from sb3_stabq.common.resume import RESUMABLE_EXIT, ResumableTraining
+from sb3_stabq.infra.callbacks import QOverestimationCallback
+from sb3_stabq.infra.resume import RESUMABLE_EXIT, ResumableTraining
 
 STEPS, EVAL_FREQ, CHECKPOINT_FREQ = 1400, 200, 400  # Pendulum episodes are 200 steps
 
@@ -148,7 +148,7 @@ SCRIPT = textwrap.dedent(
     import os, signal, sys
     from stable_baselines3.common.callbacks import BaseCallback
     from sb3_stabq import TD2GN
-    from sb3_stabq.common.resume import ResumableTraining
+    from sb3_stabq.infra.resume import ResumableTraining
 
     class SignalAt(BaseCallback):
         def _on_step(self):
@@ -164,6 +164,7 @@ SCRIPT = textwrap.dedent(
 )
 
 
+@pytest.mark.integration
 def test_sigterm_writes_a_checkpoint_and_exits_resumable_and_the_rerun_finishes(tmp_path):
     command = [sys.executable, "-c", SCRIPT, str(tmp_path / "run")]
     first = subprocess.run([*command, "450"], capture_output=True, text=True, timeout=300)

@@ -161,7 +161,7 @@ def test_bad_entropy_coefficient_is_rejected(ent_coef):
 
 def test_no_entropy_term_in_the_td_target(monkeypatch):
     """With a huge fixed beta the TD target must still be r + gamma * min_i Q_i(s', a') (no -beta log pi term)."""
-    from sb3_stabq.common import off_policy
+    from sb3_stabq.update import off_policy
 
     model = _trained("MlpPolicy", 1, 60, ent_coef=1e6, tau=1.0)
     data = model.replay_buffer.sample(16)
@@ -172,11 +172,11 @@ def test_no_entropy_term_in_the_td_target(monkeypatch):
     targets = []
 
     def spy(*args):
-        targets.append(off_policy.twin_min_td_target.__wrapped__(*args))
+        targets.append(off_policy.ensemble_min_td_target.__wrapped__(*args))
         return targets[-1]
 
-    spy.__wrapped__ = off_policy.twin_min_td_target  # type: ignore[attr-defined]
-    monkeypatch.setattr(off_policy, "twin_min_td_target", spy)
+    spy.__wrapped__ = off_policy.ensemble_min_td_target  # type: ignore[attr-defined]
+    monkeypatch.setattr(off_policy, "ensemble_min_td_target", spy)
     model._critic_step(data, next_actions, th.tensor(model.lr_schedule(1)))
     assert len(targets) == 1 and th.allclose(targets[0], expected, atol=1e-5)
 

@@ -9,7 +9,7 @@ from stable_baselines3.common.envs import FakeImageEnv
 from stable_baselines3.common.torch_layers import FlattenExtractor, NatureCNN
 
 from sb3_stabq import AQL, TD2GN, SACLite
-from sb3_stabq.common.layers import FeatureGroupNorm
+from sb3_stabq.networks.layers import FeatureGroupNorm
 
 FAST = dict(learning_starts=20, batch_size=16, buffer_size=500)
 ALGORITHMS = {

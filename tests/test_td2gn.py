@@ -9,7 +9,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.noise import NormalActionNoise
 
 from sb3_stabq import AQL, TD2GN, ModelLoadError, NonFiniteLossError
-from sb3_stabq.common.layers import FeatureGroupNorm
+from sb3_stabq.networks.layers import FeatureGroupNorm
 
 SMALL = dict(learning_starts=50, batch_size=32, buffer_size=2_000, policy_kwargs=dict(net_arch=[32, 32], norm_groups=4))
 

@@ -15,7 +15,7 @@ import scipy.stats
 from optuna.storages._heartbeat import HeartbeatThread
 from postgres import postgres_server, server_binaries
 
-from sb3_stabq.bench.tune_alpha import TuneAlphaError, alpha_scores, open_storage, parse_alphas, report_rows
+from sb3_stabq.bench.tune_alpha import TuneAlphaError, alpha_scores, heartbeat_storage, parse_alphas, report_rows
 from sb3_stabq.cli import main as cli_main
 
 GRID = "0.3,0.6,0.9"
@@ -53,6 +53,7 @@ def _run_two_workers(storage: str, study: str, results) -> None:
         assert log.read_text().count("\n=== ") == 1, f"{log.name} was trained twice"
 
 
+@pytest.mark.integration
 def test_two_workers_share_one_sqlite_study(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     # no study and no tables yet: the two workers race to create them
@@ -60,6 +61,7 @@ def test_two_workers_share_one_sqlite_study(tmp_path):
     _check_complete_study(storage, "aql-pendulum", tmp_path / "runs")
 
 
+@pytest.mark.integration
 def test_two_workers_share_one_postgresql_study(tmp_path):
     bin_dir = server_binaries()
     if bin_dir is None:
@@ -69,10 +71,11 @@ def test_two_workers_share_one_postgresql_study(tmp_path):
         _check_complete_study(url, "aql-pendulum", tmp_path / "runs")
 
 
+@pytest.mark.integration
 @pytest.mark.filterwarnings("ignore:Heartbeat of storage is supposed to be used with Study.optimize")
 def test_a_heartbeat_waits_out_another_workers_write_and_survives_a_failed_one(tmp_path, monkeypatch):
     path = tmp_path / "study.db"
-    storage = open_storage(f"sqlite:///{path}", heartbeat_s=1)
+    storage = heartbeat_storage(f"sqlite:///{path}", heartbeat_s=1)
     study = optuna.create_study(storage=storage, study_name="beats")
     trial_id = study.ask()._trial_id
     # another worker holds the write lock for 6 s, longer than SQLite's default wait of 5 s
@@ -100,6 +103,7 @@ def test_a_heartbeat_waits_out_another_workers_write_and_survives_a_failed_one(t
     assert len(calls) >= 3
 
 
+@pytest.mark.integration
 def test_a_worker_whose_trial_another_worker_failed_goes_on_and_completes_the_grid(tmp_path):
     storage, results = f"sqlite:///{tmp_path / 'study.db'}", tmp_path / "runs"
     command = _command(storage, "failed-under-it", results, "--alphas", "0.3,0.6", "--seeds", "1")
@@ -107,7 +111,7 @@ def test_a_worker_whose_trial_another_worker_failed_goes_on_and_completes_the_gr
     deadline = time.time() + 120
     while time.time() < deadline:  # fail its first trial while it trains, as another worker's stale sweep would
         try:
-            study = optuna.load_study(study_name="failed-under-it", storage=open_storage(storage))  # waits out locks
+            study = optuna.load_study(study_name="failed-under-it", storage=heartbeat_storage(storage))  # waits out locks
             running = study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
         except Exception:  # the worker is still creating the study
             running = []
@@ -124,6 +128,7 @@ def test_a_worker_whose_trial_another_worker_failed_goes_on_and_completes_the_gr
     assert len(list((results / "logs").glob("*.log"))) == 2  # 2 alphas x 1 seed
 
 
+@pytest.mark.integration
 def test_a_killed_worker_leaves_a_study_that_the_rerun_completes(tmp_path):
     storage, results = f"sqlite:///{tmp_path / 'study.db'}", tmp_path / "runs"
     command = _command(storage, "killed", results, "--heartbeat", "1", "--seeds", "1")

@@ -28,6 +28,7 @@ def train(algo: str, env: str, cwd: Path, n: int = 300, *extra: str) -> str:
                "-params", "learning_starts:100", "batch_size:32", *extra, cwd=cwd)  # fmt: skip
 
 
+@pytest.mark.integration
 def test_train_then_enjoy_td2gn_on_pendulum(tmp_path):
     out = train("td2gn", "Pendulum-v1", tmp_path, 400)
     model = tmp_path / "logs" / "td2gn" / "Pendulum-v1_1" / "Pendulum-v1.zip"
@@ -38,6 +39,7 @@ def test_train_then_enjoy_td2gn_on_pendulum(tmp_path):
     assert "Mean reward" in out
 
 
+@pytest.mark.integration
 def test_train_aql_on_a_dmc_task(tmp_path):
     train("aql", "dm_control/cheetah-run-v0", tmp_path, 200)
     run = tmp_path / "logs" / "aql" / "dm_control-cheetah-run-v0_1"
@@ -47,6 +49,7 @@ def test_train_aql_on_a_dmc_task(tmp_path):
     assert (run / "dm_control-cheetah-run-v0.zip").exists()
 
 
+@pytest.mark.integration
 def test_train_td2gn_with_her_on_fetch_reach(tmp_path):
     # In the same install as the DMC test above (requirements/ci.txt: mujoco 3.11.0, dm-control 1.0.44).
     import mujoco
@@ -69,11 +72,13 @@ def test_train_td2gn_with_her_on_fetch_reach(tmp_path):
     assert tuple(int(v) for v in mujoco.__version__.split(".")[:2]) < (3, 12)
 
 
+@pytest.mark.integration
 def test_train_saclite_on_bipedal_walker(tmp_path):
     train("saclite", "BipedalWalker-v3", tmp_path, 200)
     assert (tmp_path / "logs" / "saclite" / "BipedalWalker-v3_1" / "BipedalWalker-v3.zip").exists()
 
 
+@pytest.mark.integration
 def test_humanoid_v4_entry_is_found(tmp_path):
     out = train("td2gn", "Humanoid-v4", tmp_path, 20)
     config = dict(yaml.unsafe_load((tmp_path / "logs/td2gn/Humanoid-v4_1/Humanoid-v4/config.yml").read_text()))
@@ -96,9 +101,9 @@ def optimize(algo: str, storage: str, study: str, cwd: Path, n_trials: int = 2) 
 def run_workers(storage: str, study: str, cwd: Path, workers: int) -> None:
     """Create the study once (as ``optuna create-study`` does: two workers racing to create a fresh SQLite schema
     can collide), then start the workers together; each joins it (the zoo loads an existing study)."""
-    from sb3_stabq.zoo.study import open_storage
+    from sb3_stabq.zoo.study import zoo_storage
 
-    optuna.create_study(storage=open_storage(storage), study_name=study, direction="maximize")
+    optuna.create_study(storage=zoo_storage(storage), study_name=study, direction="maximize")
     processes = [optimize("aql", storage, study, cwd) for _ in range(workers)]
     for process in processes:
         out, _ = process.communicate(timeout=600)
@@ -106,12 +111,13 @@ def run_workers(storage: str, study: str, cwd: Path, workers: int) -> None:
 
 
 def completed_trials(storage, study: str) -> list[optuna.trial.FrozenTrial]:
-    from sb3_stabq.zoo.study import open_storage
+    from sb3_stabq.zoo.study import zoo_storage
 
-    trials = optuna.load_study(storage=open_storage(storage), study_name=study).trials
+    trials = optuna.load_study(storage=zoo_storage(storage), study_name=study).trials
     return [trial for trial in trials if trial.state == optuna.trial.TrialState.COMPLETE]
 
 
+@pytest.mark.integration
 def test_optimize_aql_records_the_asymmetry_and_exports_a_yaml_entry(tmp_path):
     storage = f"sqlite:///{tmp_path / 'aql.db'}"
     run_workers(storage, "aql-pendulum", tmp_path, workers=1)
@@ -131,6 +137,7 @@ def test_optimize_aql_records_the_asymmetry_and_exports_a_yaml_entry(tmp_path):
     assert "could not register" not in result.stderr and "circular import" not in result.stderr, result.stderr
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("kind", ["sqlite", "journal"])
 def test_two_workers_share_one_study(tmp_path, kind):
     storage = f"sqlite:///{tmp_path / 'shared.db'}" if kind == "sqlite" else str(tmp_path / "shared.log")
@@ -138,6 +145,7 @@ def test_two_workers_share_one_study(tmp_path, kind):
     assert len(completed_trials(storage, "shared")) == 4
 
 
+@pytest.mark.integration
 def test_two_workers_share_one_study_on_postgresql(tmp_path):
     bin_dir = server_binaries()
     if bin_dir is None:
@@ -161,6 +169,7 @@ def test_start_up_hook_is_installed_and_imports_nothing_heavy():
     assert out == "True []"
 
 
+@pytest.mark.integration
 def test_importing_rl_zoo3_registers_everything():
     out = python(
         "import rl_zoo3, rl_zoo3.hyperparams_opt as h; "
@@ -170,6 +179,7 @@ def test_importing_rl_zoo3_registers_everything():
     assert out == "['aql', 'saclite', 'td2gn'] True"
 
 
+@pytest.mark.integration
 def test_hook_can_be_turned_off():
     out = python("import rl_zoo3; print('td2gn' in rl_zoo3.ALGOS)", SB3_STABQ_ZOO_HOOK="0")
     assert out == "False"
@@ -193,6 +203,7 @@ def test_hyperparameter_files_cover_the_thesis_environments():
         assert entries["FetchReach-v4"]["replay_buffer_class"] == "HerReplayBuffer"
 
 
+@pytest.mark.integration
 def test_zoo_start_up_is_quiet_and_registers_the_optional_environments():
     # Without PYTHONWARNINGS=ignore, as a user runs it: no GLFW DISPLAY warning, no Adroit notice.
     env = {key: value for key, value in os.environ.items() if key not in ("PYTHONWARNINGS", "DISPLAY")}
@@ -215,11 +226,13 @@ def failing_train(algo: str, env: str, cwd: Path, *more: str) -> str:
     return result.stderr
 
 
+@pytest.mark.integration
 def test_a_discrete_action_env_gets_a_message_that_says_so(tmp_path):
     stderr = failing_train("td2gn", "CartPole-v1", tmp_path)
     assert "td2gn needs a continuous (Box) action space, and CartPole-v1 has Discrete(2)" in stderr
 
 
+@pytest.mark.integration
 def test_a_yaml_without_the_env_or_a_default_says_how_to_add_one(tmp_path):
     (tmp_path / "own.yml").write_text("Pendulum-v1:\n  n_timesteps: 100\n  policy: 'MlpPolicy'\n")
     stderr = failing_train("td2gn", "MountainCarContinuous-v0", tmp_path, "--conf-file", "own.yml")
@@ -227,6 +240,7 @@ def test_a_yaml_without_the_env_or_a_default_says_how_to_add_one(tmp_path):
     assert "add an entry for MountainCarContinuous-v0 (or a `default` one)" in stderr
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("algo", ["td2gn", "aql", "saclite"])
 def test_an_environment_without_an_entry_trains_from_the_default_entry(algo, tmp_path):
     """MountainCarContinuous-v0 has no entry in our YAML files: the zoo uses their `default` (the thesis' one

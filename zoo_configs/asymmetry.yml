@@ -1,6 +1,6 @@
 # Thesis fig. 3.6 / table 3.1: the asymmetry alpha of AQL's critic loss has a per-environment "Goldilocks zone".
 # alpha = 0.5 is the symmetric (squared) TD loss; alpha > 0.5 penalizes over-estimation more (the TD error is
-# d = Q - target, weighted by alpha where d > 0 and by 1 - alpha where d < 0; see sb3_stabq/common/losses.py).
+# d = Q - target, weighted by alpha where d > 0 and by 1 - alpha where d < 0; see sb3_stabq/update/losses.py).
 # The grid contains table 3.1's {0.1, 0.2, 0.4, 0.5, 0.6, 0.7, 0.9, 0.99}, with 0.3, 0.45, 0.55, 0.65 and 0.8
 # between them. `sb3-stabq tune-alpha --sampler grid` runs the same grid as an Optuna study.
 # Thesis budget: 1e6 steps, 12 seeds; scale n_timesteps and seeds to your machine (52 runs as written).

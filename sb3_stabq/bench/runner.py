@@ -5,7 +5,7 @@ Layout of a results folder::
     suite.yml                      the suite it holds (a different suite is refused)
     commands.txt, machine.json     every invocation (command line, host, date) and each machine (host and CPU)
     runs/ENV/LABEL/seed_S/         the zoo's log folder: ALGO/ENV_1/evaluations.npz, monitor, config, model
-      checkpoints/                 the run's checkpoints (sb3_stabq.common.resume), deleted once it is finished;
+      checkpoints/                 the run's checkpoints (sb3_stabq.infra.resume), deleted once it is finished;
                                    a resumed run continues in the zoo's next folder (ALGO/ENV_2, ...), which then
                                    holds the whole run (evaluations, monitor, best model, final model)
       attempts.jsonl               one line per start: host and CPU, wall time, exit code, peak memory (RSS)
@@ -43,7 +43,7 @@ import yaml
 from tqdm import tqdm
 
 from sb3_stabq.bench.suite import Run, Suite, SuiteError, extends, parse_suite
-from sb3_stabq.common.resume import RESUMABLE_EXIT
+from sb3_stabq.infra.resume import RESUMABLE_EXIT
 
 DONE_FILE = "run.json"
 CHECKPOINTS = "checkpoints"
@@ -158,10 +158,10 @@ def train_command(run: Run, suite: Suite, results: str | os.PathLike) -> list[st
     if suite.q_overestimation is not None:
         wrapper = hyperparams.get("env_wrapper", (zoo_hyperparams_entry(run.algo, run.env) or {}).get("env_wrapper"))
         kwargs = {**suite.q_overestimation, "log_path": str(run_dir), "env_wrapper": wrapper}
-        callbacks.append({"sb3_stabq.common.callbacks.QOverestimationCallback": kwargs})
+        callbacks.append({"sb3_stabq.infra.callbacks.QOverestimationCallback": kwargs})
     if suite.checkpoint_freq:
         kwargs = {"save_path": str(run_dir / CHECKPOINTS), "checkpoint_freq": suite.checkpoint_freq}
-        callbacks.append({"sb3_stabq.common.resume.ResumableTraining": kwargs})
+        callbacks.append({"sb3_stabq.infra.resume.ResumableTraining": kwargs})
     if callbacks:
         hyperparams["callback"] = callbacks
     command = [

@@ -21,7 +21,7 @@ those for one environment (an environment the zoo has no tuned entry for, such a
 with ``envs`` runs only on those environments. A suite may later grow by new labels, environments or seeds (see
 :func:`extends`): its finished runs stay valid as long as none of their commands change. Every ``checkpoint_freq`` steps
 (default :data:`DEFAULT_CHECKPOINT_FREQ`) a run writes a checkpoint it resumes from when it is interrupted
-(``sb3_stabq.common.resume``); a checkpoint changes nothing in the run's numbers.
+(``sb3_stabq.infra.resume``); a checkpoint changes nothing in the run's numbers.
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ from sb3_stabq.bench.runner import (
     zoo_hyperparams_entry,
 )
 from sb3_stabq.bench.suite import DEFAULT_CHECKPOINT_FREQ, Run, Suite
-from sb3_stabq.zoo.study import open_storage as zoo_storage
+from sb3_stabq.zoo.study import zoo_storage
 
 TABLE_3_1_GRID = (0.1, 0.2, 0.4, 0.5, 0.6, 0.7, 0.9, 0.99)
 ALPHA_LOW, ALPHA_HIGH = 0.001, 0.999  # the search space of alpha; the grid must lie in it
@@ -93,7 +93,7 @@ def _retry_class() -> Any:
     return getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None) or optuna.storages.RetryFailedTrialCallback
 
 
-def open_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
+def heartbeat_storage(url: str, heartbeat_s: int = HEARTBEAT_INTERVAL_S) -> Any:
     """
     An Optuna storage: a journal file for ``*.log``, else a database URL with heartbeats every ``heartbeat_s``
     seconds; a trial without one for 4 heartbeats is failed and retried (Optuna's retry callback). Workers that
@@ -259,7 +259,7 @@ def _create_or_load(args: argparse.Namespace) -> Any:
     """The study, created by the first worker (which enqueues the grid) and loaded by the others."""
     import optuna
 
-    storage = open_storage(args.storage, args.heartbeat)
+    storage = heartbeat_storage(args.storage, args.heartbeat)
     grid = parse_alphas(args.alphas) if args.alphas else list(TABLE_3_1_GRID)
     sampler = optuna.samplers.GridSampler({"asymmetry": grid}) if args.sampler == "grid" else optuna.samplers.TPESampler()
     pruner = optuna.pruners.MedianPruner(n_warmup_steps=0) if args.pruner == "median" else optuna.pruners.NopPruner()
@@ -436,7 +436,7 @@ def write_report(args: argparse.Namespace) -> Path:
     import matplotlib.pyplot as plt
     import optuna
 
-    storage = open_storage(args.storage, args.heartbeat)
+    storage = heartbeat_storage(args.storage, args.heartbeat)
     try:
         study = optuna.load_study(study_name=args.study_name, storage=storage)
     except KeyError as error:

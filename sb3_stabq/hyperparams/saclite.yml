@@ -1,9 +1,9 @@
-# RL Zoo hyperparameters for SACLite (sb3-stabq). The algorithm's defaults are the thesis' (see SPEC / README):
+# RL Zoo hyperparameters for SACLite (sb3-stabq). The algorithm's defaults are the thesis' (section 3.2; see README):
 # lr 3e-4, batch 256, buffer 1e6, learning_starts 1e4, gamma 0.99, tau 0.005, [256, 256] with GroupNorm(16) critics.
 # An entry sets the budget (thesis: 1e6 steps for MuJoCo, DMC and Box2D; 1e5 for Navigation) and what differs.
 # Every entry merges the thesis' configuration below (`<<: *thesis`, the same values as the class defaults),
 # so that a run's config.yml records what it trained with; an entry's own keys override it. GroupNorm's groups
-# follow the thesis' rule (16 for width 256; sb3_stabq.common.layers.group_count).
+# follow the thesis' rule (16 for width 256; sb3_stabq.networks.layers.group_count).
 thesis-defaults: &thesis
   learning_rate: !!float 3e-4
   buffer_size: 1000000

@@ -15,8 +15,8 @@ from stable_baselines3.common.torch_layers import CombinedExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs
 from torch import nn
 
-from sb3_stabq.common.actors import MlpActorBase
-from sb3_stabq.common.distributions import (
+from sb3_stabq.networks.actors import MlpActorBase
+from sb3_stabq.networks.distributions import (
     LOG_STD_MAX,
     LOG_STD_MIN,
     atanh_preimage,
@@ -24,9 +24,9 @@ from sb3_stabq.common.distributions import (
     squashed_gaussian_log_prob,
     tanh_log_abs_det_jacobian,
 )
-from sb3_stabq.common.flows import ConditionalRealNVP
-from sb3_stabq.common.layers import normalized_mlp, orthogonal_linear
-from sb3_stabq.common.policies import EnsembleCriticPolicy
+from sb3_stabq.networks.flows import ConditionalRealNVP
+from sb3_stabq.networks.layers import normalized_mlp, orthogonal_linear
+from sb3_stabq.networks.policies import EnsembleCriticPolicy
 
 
 class GaussianHead(nn.Module):
@@ -47,7 +47,7 @@ def _sample(mean: th.Tensor, log_std: th.Tensor) -> th.Tensor:
 
 
 class StochasticActor(MlpActorBase):
-    """Base of the stochastic actors; the arguments are those of :class:`~sb3_stabq.common.actors.MlpActorBase`."""
+    """Base of the stochastic actors; the arguments are those of :class:`~sb3_stabq.networks.actors.MlpActorBase`."""
 
     @abstractmethod
     def action_log_prob(self, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
@@ -211,7 +211,7 @@ class VQLActor(StochasticActor):
 class SACLitePolicy(EnsembleCriticPolicy):
     """
     SACLite's actor (``actor_class``, the squashed Gaussian here) and normalized critic ensemble; the arguments
-    are those of :class:`~sb3_stabq.common.policies.EnsembleCriticPolicy` (``actor_norm``, and ``actor_kwargs``
+    are those of :class:`~sb3_stabq.networks.policies.EnsembleCriticPolicy` (``actor_norm``, and ``actor_kwargs``
     such as ``n_flow_layers`` for CNF or ``latent_dim`` for VQL).
     """
 

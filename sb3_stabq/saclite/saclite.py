@@ -10,9 +10,6 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, GymEnv, ReplayBufferSamples, Schedule
 
-from sb3_stabq.common.compile import CompileUpdate
-from sb3_stabq.common.losses import entropy_coef_loss, max_entropy_actor_loss
-from sb3_stabq.common.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
 from sb3_stabq.saclite.policies import (
     CNFPolicy,
     CnnCNFPolicy,
@@ -27,6 +24,9 @@ from sb3_stabq.saclite.policies import (
     VQLActor,
     VQLPolicy,
 )
+from sb3_stabq.update.compile import CompileUpdate
+from sb3_stabq.update.losses import entropy_coef_loss, max_entropy_actor_loss
+from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
 
 
 class SACLite(EnsembleCriticAlgorithm):

@@ -8,16 +8,16 @@ import torch as th
 from stable_baselines3.common.torch_layers import CombinedExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs
 
-from sb3_stabq.common.actors import MlpActorBase
-from sb3_stabq.common.layers import orthogonal_linear
-from sb3_stabq.common.policies import EnsembleCriticPolicy
+from sb3_stabq.networks.actors import MlpActorBase
+from sb3_stabq.networks.layers import orthogonal_linear
+from sb3_stabq.networks.policies import EnsembleCriticPolicy
 
 
 class DeterministicActor(MlpActorBase):
     """
     The actor mu(s) = tanh(f(s)) of DDPG/TD3, with optional normalization of its hidden layers.
     Orthogonal init with gain sqrt(2), the output layer with gain 1 (thesis 3.2). The arguments are those of
-    :class:`~sb3_stabq.common.actors.MlpActorBase`.
+    :class:`~sb3_stabq.networks.actors.MlpActorBase`.
     """
 
     supports_residual = True
@@ -38,7 +38,7 @@ class DeterministicActor(MlpActorBase):
 class TD2GNPolicy(EnsembleCriticPolicy):
     """
     The deterministic actor and the normalized critic ensemble of TD2GN; the arguments are those of
-    :class:`~sb3_stabq.common.policies.EnsembleCriticPolicy` (``actor_norm`` for the actor's hidden layers).
+    :class:`~sb3_stabq.networks.policies.EnsembleCriticPolicy` (``actor_norm`` for the actor's hidden layers).
     """
 
     actor_class = DeterministicActor

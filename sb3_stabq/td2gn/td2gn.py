@@ -11,10 +11,10 @@ from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, GymEnv, ReplayBufferSamples, Schedule
 
-from sb3_stabq.common.compile import CompileUpdate
-from sb3_stabq.common.losses import actor_q_loss
-from sb3_stabq.common.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
 from sb3_stabq.td2gn.policies import CnnPolicy, DeterministicActor, MlpPolicy, MultiInputPolicy, TD2GNPolicy
+from sb3_stabq.update.compile import CompileUpdate
+from sb3_stabq.update.losses import actor_q_loss
+from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
 
 
 def clipped_noise_action(mu: th.Tensor, noise_std: float, noise_clip: float) -> th.Tensor:
@@ -62,7 +62,7 @@ class TD2GN(EnsembleCriticAlgorithm):
     :param actor_noise: std of the noise on the action of the actor loss (0: plain deterministic policy gradient)
     :param asymmetry: alpha of the asymmetric critic loss in (0, 1); 0.5 is the squared error. ``"auto"`` adjusts it
         during training from 0.5 (``"auto_0.6"``: from 0.6) by the critic's bias against the returns observed in the
-        replay buffer (``sb3_stabq.common.asymmetry``), logged as ``train/asymmetry`` and ``train/q_bias``
+        replay buffer (``sb3_stabq.update.asymmetry``), logged as ``train/asymmetry`` and ``train/q_bias``
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
     :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
         ``learn()`` call of at least 20k training steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA

@@ -13,7 +13,7 @@ import optuna
 from rl_zoo3.hyperparams_opt import convert_offpolicy_params, sample_her_params
 
 # The zoo's names: small [64, 64], medium [256, 256], big [400, 300], large [256, 256, 256] (any width works:
-# GroupNorm picks each layer's groups, see sb3_stabq.common.layers.group_count).
+# GroupNorm picks each layer's groups, see sb3_stabq.networks.layers.group_count).
 NET_ARCHS = ["small", "medium", "big", "large"]
 
 

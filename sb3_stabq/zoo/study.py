@@ -11,8 +11,9 @@ import yaml
 from sb3_stabq.zoo import ZOO_ALGOS, hyperparams_file
 
 
-def open_storage(storage: str) -> Any:
-    """The zoo's convention: a path ending in ``.log`` is an Optuna journal file, anything else a database URL."""
+def zoo_storage(storage: str) -> Any:
+    """The storage as ``rl_zoo3 --storage`` opens it: a path ending in ``.log`` is an Optuna journal file, anything else
+    a database URL (``sb3-stabq tune-alpha``'s workers add heartbeats: ``sb3_stabq.bench.tune_alpha.heartbeat_storage``)."""
     import optuna
 
     if storage.endswith(".log"):
@@ -39,7 +40,7 @@ def best_params_entry(storage: str, study_name: str, algo: str, env_id: str) -> 
     register()  # imports rl_zoo3 first: the samplers module imports it, and its start-up hook imports the samplers
     from sb3_stabq.zoo.samplers import CONVERTERS
 
-    study = optuna.load_study(storage=open_storage(storage), study_name=study_name)
+    study = optuna.load_study(storage=zoo_storage(storage), study_name=study_name)
     completed = [trial for trial in study.trials if trial.state == optuna.trial.TrialState.COMPLETE]
     if not completed:
         raise ValueError(f"Study {study_name!r} in {storage} has no completed trial yet: run more trials first.")

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from sb3_stabq.common import off_policy
+from sb3_stabq.update import off_policy
 
 
 def pytest_configure(config):

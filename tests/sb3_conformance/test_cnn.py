@@ -18,6 +18,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNorm
 
 from .algos import ALL_ALGOS, REPRESENTATIVE_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 SB3_LEARNING_STARTS = 100  # sb3_stabq: SAC/TD3's default (ours is 10_000)
 
 

@@ -8,6 +8,9 @@ from stable_baselines3.common.noise import NormalActionNoise
 
 from .algos import ALL_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 N_STEPS_TRAINING = 256
 SEED = 0
 

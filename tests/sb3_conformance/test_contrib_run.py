@@ -9,6 +9,9 @@ from stable_baselines3.common.env_util import make_vec_env
 
 from .algos import ALL_ALGOS, AQL06, STOCHASTIC_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 
 # sb3_stabq: CrossQ -> our algorithms; renorm_warmup_steps (CrossQ's BatchRenorm) has no counterpart
 @pytest.mark.parametrize("model_class", ALL_ALGOS)

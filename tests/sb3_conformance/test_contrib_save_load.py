@@ -19,6 +19,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from .algos import ALL_ALGOS, REPRESENTATIVE_ALGOS, STOCHASTIC_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 # sb3_stabq: [ARS, QRDQN, TQC, TRPO, CrossQ] -> our algorithms
 MODEL_LIST = ALL_ALGOS
 TQC_LEARNING_STARTS = 100  # sb3_stabq: TQC's default (ours is 10_000)

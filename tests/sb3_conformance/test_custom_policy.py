@@ -11,6 +11,9 @@ from stable_baselines3.common.torch_layers import create_mlp
 
 from .algos import ALL_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 # sb3_stabq: test_flexible_mlp (A2C, PPO) left out.
 
 

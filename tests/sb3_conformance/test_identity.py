@@ -12,6 +12,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from .algos import ALL_ALGOS, DETERMINISTIC_ALGOS, STOCHASTIC_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 DIM = 4
 
 

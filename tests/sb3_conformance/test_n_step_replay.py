@@ -14,6 +14,9 @@ from stable_baselines3.her import HerReplayBuffer
 
 from .algos import ALL_ALGOS, STOCHASTIC_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 
 # sb3_stabq: [SAC, DQN, TD3] -> our algorithms
 @pytest.mark.parametrize("model_class", ALL_ALGOS)

@@ -15,6 +15,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from .algos import ALL_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 # sb3_stabq: [PPO, A2C, TD3, SAC, DQN] -> our algorithms
 MODEL_LIST = ALL_ALGOS
 SB3_LEARNING_STARTS = 100  # sb3_stabq: SAC/TD3's default (ours is 10_000)

@@ -12,6 +12,9 @@ from sb3_stabq import SACLite
 
 from .algos import ALL_ALGOS, AQL06, DETERMINISTIC_ALGOS, STOCHASTIC_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 normal_action_noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))
 
 

@@ -29,6 +29,9 @@ from sb3_stabq import TD2GN
 
 from .algos import ALL_ALGOS, REPRESENTATIVE_ALGOS, STOCHASTIC_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 # sb3_stabq: [PPO, A2C, TD3, SAC, DQN, DDPG] -> our algorithms
 MODEL_LIST = ALL_ALGOS
 # sb3_stabq: SAC/TD3's default learning_starts, passed where SB3 relies on it (our default is 10_000)

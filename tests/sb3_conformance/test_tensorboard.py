@@ -12,6 +12,9 @@ from stable_baselines3.common.utils import get_latest_run_id
 
 from .algos import ALL_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 # sb3_stabq: a2c, ppo, sac, td3 -> our algorithms
 MODEL_DICT = {algo.__name__.lower(): (algo, "Pendulum-v1") for algo in ALL_ALGOS}
 

@@ -14,6 +14,9 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from .algos import ALL_ALGOS, DETERMINISTIC_ALGOS, STOCHASTIC_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 # sb3_stabq: [PPO, A2C, TD3, SAC, DQN] -> our algorithms
 MODEL_LIST = ALL_ALGOS
 

@@ -24,6 +24,9 @@ from sb3_stabq import SACLite
 
 from .algos import ALL_ALGOS
 
+# sb3_stabq: SB3's and sb3-contrib's own tests with our algorithms: the conformance tier
+pytestmark = pytest.mark.conformance
+
 ENV_ID = "Pendulum-v1"
 
 

@@ -7,6 +7,9 @@ from rl_zoo3.utils import get_callback_list
 
 from .common import SMALL, TRAIN, _assert_eq, call
 
+# sb3_stabq: the RL Zoo's own tests, run as zoo processes: the integration tier
+pytestmark = pytest.mark.integration
+
 
 def test_raw_stat_callback(tmp_path):
     # sb3_stabq: ppo on CartPole-v1 -> td2gn on Pendulum-v1

@@ -7,6 +7,9 @@ import pytest
 
 from .common import ENJOY, SMALL, TRAIN, _assert_eq, call
 
+# sb3_stabq: the RL Zoo's own tests, run as zoo processes: the integration tier
+pytestmark = pytest.mark.integration
+
 N_STEPS = 100
 
 

@@ -12,12 +12,16 @@ from optuna.trial import TrialState
 
 from .common import ENV, TRAIN, _assert_eq, call
 
+# sb3_stabq: the RL Zoo's own tests, run as zoo processes: the integration tier
+pytestmark = pytest.mark.integration
+
 N_STEPS = 100
 N_TRIALS = 2
 N_JOBS = 1
 
 # sb3_stabq: td2gn, aql and saclite on Pendulum-v1 (the zoo: a2c/ppo on CartPole, sac/td3/tqc on Pendulum, ...)
 experiments = {f"{algo}-Pendulum-v1": (algo, "Pendulum-v1") for algo in ("td2gn", "aql", "saclite")}
+ONE_RUN_PER_ALGORITHM = {"td2gn": ("random", "median"), "aql": ("tpe", "halving"), "saclite": ("random", "none")}
 
 
 @pytest.mark.parametrize("sampler", ["random", "tpe"])
@@ -27,8 +31,9 @@ def test_optimize(tmp_path, sampler, pruner, experiment):
     algo, env_id = experiments[experiment]
 
     # Skip slow tests
-    # sb3_stabq: every sampler and pruner with td2gn (the zoo: with a2c and ppo), the others with random + median
-    if algo != "td2gn" and not (sampler == "random" and pruner == "median"):
+    # sb3_stabq: one run per algorithm (the zoo: every sampler and pruner with a2c and ppo), which between them use
+    # each sampler and each pruner once; the combinations themselves are Optuna's, tested by Optuna
+    if (sampler, pruner) != ONE_RUN_PER_ALGORITHM[algo]:
         pytest.skip("Skipping slow tests")
 
     cmd = (

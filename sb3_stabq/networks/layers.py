@@ -14,7 +14,7 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
-from sb3_stabq.common import native
+from sb3_stabq.networks import native
 
 NormType = Literal["group", "layer"] | None
 NORM_TYPES = ("group", "layer", None)
@@ -60,7 +60,7 @@ class FeatureGroupNorm(nn.Module):
     ``torch.nn.GroupNorm`` normalizes dimension 1, which is the batch dimension of the critic
     ensemble's ``(n_critics, batch, width)`` activations; this layer normalizes the features instead.
     ``n_groups=1`` is LayerNorm. In the eager update, groups of 16 features over a multiple of 256 (the thesis'
-    width-256 critic) run the native kernel of :mod:`sb3_stabq.common.native` on float32 CPU tensors where it is
+    width-256 critic) run the native kernel of :mod:`sb3_stabq.networks.native` on float32 CPU tensors where it is
     available; everything else, and the compiled update, runs ``F.layer_norm`` over the groups. Both compute the same
     formula.
 

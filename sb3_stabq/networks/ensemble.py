@@ -12,7 +12,7 @@ from typing import Literal
 import torch as th
 from torch import nn
 
-from sb3_stabq.common.layers import HIDDEN_GAIN, NormType, make_norm
+from sb3_stabq.networks.layers import HIDDEN_GAIN, NormType, make_norm
 
 CriticArch = Literal["mlp", "residual"]
 RESIDUAL_WIDTHS = (2048, 1024)

@@ -10,8 +10,8 @@ from stable_baselines3.common.policies import BaseModel
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, CriticArch, EnsembleMLP, EnsembleResidualMLP
-from sb3_stabq.common.layers import NORM_TYPES, NormType
+from sb3_stabq.networks.ensemble import RESIDUAL_WIDTHS, CriticArch, EnsembleMLP, EnsembleResidualMLP
+from sb3_stabq.networks.layers import NORM_TYPES, NormType
 
 
 class EnsembleCritic(BaseModel):

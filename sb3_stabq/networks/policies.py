@@ -17,10 +17,10 @@ from stable_baselines3.common.torch_layers import (
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_stabq.common.actors import ActorArch, MlpActorBase
-from sb3_stabq.common.critics import EnsembleCritic
-from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, CriticArch
-from sb3_stabq.common.layers import NormType
+from sb3_stabq.networks.actors import ActorArch, MlpActorBase
+from sb3_stabq.networks.critics import EnsembleCritic
+from sb3_stabq.networks.ensemble import RESIDUAL_WIDTHS, CriticArch
+from sb3_stabq.networks.layers import NormType
 
 DEFAULT_NET_ARCH = [256, 256]
 # Layers whose forward is the same in train and eval mode (unlike dropout or batch norm).

@@ -33,7 +33,7 @@ def ensemble_critic_loss(current_q: th.Tensor, target_q: th.Tensor, asymmetry: f
     return asymmetric_td_loss(current_q - target_q, asymmetry).mean(dim=(1, 2)).sum()
 
 
-def twin_min_td_target(rewards: th.Tensor, dones: th.Tensor, discounts: th.Tensor | float, next_q: th.Tensor) -> th.Tensor:
+def ensemble_min_td_target(rewards: th.Tensor, dones: th.Tensor, discounts: th.Tensor | float, next_q: th.Tensor) -> th.Tensor:
     """
     TD target with the minimum over the critic ensemble (thesis 3.4, "Twin Networks"):
 

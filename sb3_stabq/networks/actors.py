@@ -12,8 +12,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.type_aliases import PyTorchObs
 from torch import nn
 
-from sb3_stabq.common.ensemble import RESIDUAL_WIDTHS, ResidualMLP
-from sb3_stabq.common.layers import NormType, normalized_mlp
+from sb3_stabq.networks.ensemble import RESIDUAL_WIDTHS, ResidualMLP
+from sb3_stabq.networks.layers import NormType, normalized_mlp
 
 ActorArch = Literal["mlp", "residual"]
 

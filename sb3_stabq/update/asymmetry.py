@@ -12,7 +12,7 @@ Estimates for Deep Reinforcement Learning"). Every :data:`UPDATE_EVERY` environm
 2. :func:`relative_q_bias` compares them with the critic at those steps, the ensemble minimum (as in the TD target):
    ``b = mean(Q(s_t, a_t) - G_t) / mean|G_t|``.
 3. :func:`asymmetry_step` moves alpha in logit space: ``logit(alpha) += LEARNING_RATE * clip(b, -1, 1)``. An
-   over-estimating critic (b > 0) raises alpha, which penalizes positive TD errors more (SPEC 3.2); an
+   over-estimating critic (b > 0) raises alpha, which penalizes positive TD errors more (thesis 3.4); an
    under-estimating one lowers it. Alpha stays in ``[ALPHA_MIN, ALPHA_MAX]``.
 
 The returns are those of the behaviour policy, exploration noise included, while Q values the noiseless policy

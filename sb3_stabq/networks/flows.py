@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch as th
 from torch import nn
 
-from sb3_stabq.common.layers import normalized_mlp, orthogonal_linear
+from sb3_stabq.networks.layers import normalized_mlp, orthogonal_linear
 
 
 class ConditionalAffineCoupling(nn.Module):

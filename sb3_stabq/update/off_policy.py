@@ -1,13 +1,13 @@
 """The training pieces every algorithm of the package shares, on top of SB3's ``OffPolicyAlgorithm``.
 
 - the training loop: ``train`` samples the buffer and runs the subclass's ``_gradient_step`` (all the update's
-  tensor work, one function), eager or compiled (``compile_update``, see ``sb3_stabq.common.compile``);
+  tensor work, one function), eager or compiled (``compile_update``, see ``sb3_stabq.update.compile``);
 - the critic update: TD target from the (target) critic ensemble's minimum, the asymmetric TD loss, whose alpha
-  ``asymmetry="auto"`` adjusts during training (``sb3_stabq.common.asymmetry``);
-- the optimizer steps: Adam's formula on the optimizers' own state (``sb3_stabq.common.optim``);
+  ``asymmetry="auto"`` adjusts during training (``sb3_stabq.update.asymmetry``);
+- the optimizer steps: Adam's formula on the optimizers' own state (``sb3_stabq.update.optim``);
 - the target critic: an EMA with rate ``tau``, or none at all when ``tau == 1`` (the online critic under
   ``no_grad`` gives the target);
-- the guard against non-finite losses (SPEC 8);
+- the guard against non-finite losses (``on_non_finite``: stop with an error naming the step, or skip the update);
 - loading that turns a truncated or corrupted file into a clear error.
 """
 
@@ -34,18 +34,18 @@ from stable_baselines3.common.save_util import open_path
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples
 from stable_baselines3.common.utils import get_parameters_by_name, obs_as_tensor
 
-from sb3_stabq.common import asymmetry as auto_asymmetry
-from sb3_stabq.common.compile import (
+from sb3_stabq.networks.critics import EnsembleCritic
+from sb3_stabq.networks.policies import EnsembleCriticPolicy
+from sb3_stabq.update import asymmetry as auto_asymmetry
+from sb3_stabq.update.compile import (
     AUTO_COMPILE_MIN_STEPS,
     CompileUpdate,
     check_compile_update,
     compile_gradient_step,
     is_compile_error,
 )
-from sb3_stabq.common.critics import EnsembleCritic
-from sb3_stabq.common.losses import ensemble_critic_loss, twin_min_td_target
-from sb3_stabq.common.optim import TensorState, adam_state, adam_step, hyperparameters, supports_tensor_step
-from sb3_stabq.common.policies import EnsembleCriticPolicy
+from sb3_stabq.update.losses import ensemble_critic_loss, ensemble_min_td_target
+from sb3_stabq.update.optim import TensorState, adam_state, adam_step, hyperparameters, supports_tensor_step
 
 SelfEnsembleCriticAlgorithm = TypeVar("SelfEnsembleCriticAlgorithm", bound="EnsembleCriticAlgorithm")
 NonFinitePolicy = Literal["raise", "skip"]
@@ -104,7 +104,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     actions, calls :meth:`_critic_step`, updates its actor with :meth:`_optimizer_step` and calls
     :meth:`_update_target`, and returns its statistics. With ``compile_update`` that one function is compiled.
 
-    :param asymmetry: alpha of the asymmetric critic loss (SPEC 3.2), in (0, 1); 0.5 is the squared error.
+    :param asymmetry: alpha of the asymmetric critic loss (thesis 3.4), in (0, 1); 0.5 is the squared error.
         ``"auto"`` / ``"auto_<alpha>"``: adjusted during training from 0.5 / ``<alpha>`` (see
         :meth:`_adjust_asymmetry`); the current value is the tensor ``asymmetry_tensor``, saved with the model
     :param on_non_finite: ``"raise"`` stops training with :class:`NonFiniteLossError` naming the timestep;
@@ -296,7 +296,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         discounts = self.gamma if data.discounts is None else data.discounts
         with th.no_grad():
             target_critic = self.critic if self.critic_target is None else self.critic_target
-            target_q = twin_min_td_target(
+            target_q = ensemble_min_td_target(
                 data.rewards, data.dones, discounts, target_critic(data.next_observations, next_actions)
             )
         current_q = self.critic(data.observations, data.actions)
@@ -308,7 +308,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         """
         ``asymmetry="auto"``: every ``UPDATE_EVERY`` steps (from ``WARMUP_STEPS`` after ``learning_starts``), move
         alpha by the relative bias of the critic against the discounted returns observed in the newest rows of the
-        replay buffer (``sb3_stabq.common.asymmetry``; over-estimation raises alpha). Logs ``train/asymmetry`` and
+        replay buffer (``sb3_stabq.update.asymmetry``; over-estimation raises alpha). Logs ``train/asymmetry`` and
         ``train/q_bias``.
         """
         if self._next_asymmetry_update == 0:

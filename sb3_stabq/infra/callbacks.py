@@ -28,7 +28,7 @@ class QOverestimationCallback(BaseCallback):
     per evaluation, one column per episode). From the RL Zoo's YAML::
 
         callback:
-          - sb3_stabq.common.callbacks.QOverestimationCallback:
+          - sb3_stabq.infra.callbacks.QOverestimationCallback:
               eval_freq: 10000
 
     :param eval_freq: evaluate every this many calls (environment steps with one environment)

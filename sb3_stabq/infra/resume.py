@@ -1,7 +1,7 @@
 """A training run that survives interruption: :class:`ResumableTraining` checkpoints it and continues it.
 
 Every ``checkpoint_freq`` steps (at the next end of an episode), and on SIGTERM / SIGINT / SIGUSR1 (after the step in
-progress and its gradient steps), the callback writes a checkpoint (``sb3_stabq.common.checkpoint``) of everything an
+progress and its gradient steps), the callback writes a checkpoint (``sb3_stabq.infra.checkpoint``) of everything an
 uninterrupted run would still have: the model with its optimizers and counters, the replay buffer (only the rows
 added since the previous checkpoint), the random states (torch, numpy, ``random``, the action space, every training
 and evaluation environment), the state of the other callbacks of the ``learn()`` call (an ``EvalCallback``'s
@@ -42,7 +42,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from sb3_stabq.common.checkpoint import Checkpoint, CheckpointStore
+from sb3_stabq.infra.checkpoint import Checkpoint, CheckpointStore
 
 RESUMABLE_EXIT = 75  # EX_TEMPFAIL: the run stopped on a signal after writing a checkpoint; run it again to continue
 SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1)
