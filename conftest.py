@@ -20,6 +20,7 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.path.suffix == ".ipynb":  # nbmake runs each notebook in a kernel process of its own
             item.add_marker("integration")
-    # Longest first (the learning checks take minutes, the integration tests tens of seconds), so that the two
-    # workers of `-n auto` end together instead of one waiting for the other's last long test.
+    # Longest first (the learning checks take minutes, the integration tests tens of seconds): `--dist load` deals the
+    # first tests out in turn and then gives each worker the next one as it frees, so the two workers end together.
+    # (`--dist worksteal` gave one worker a contiguous first half, all seven learning checks: 1453 of 1587 s.)
     items.sort(key=lambda item: [item.get_closest_marker(tier) is None for tier in TIERS])
