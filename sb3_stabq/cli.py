@@ -59,7 +59,6 @@ def bench(
     every run of the shard finished, 1 some failed or lost their checkpoints (and were not ``restart_lost``),
     :data:`RESUMABLE_EXIT` interrupted (the same command resumes). ``labels``: comma-separated labels, to train
     only their runs (e.g. a screen before the runs that depend on it)."""
-    from sb3_stabq.bench.aggregate import write_report
     from sb3_stabq.bench.runner import is_done, run_suite, train_command
     from sb3_stabq.bench.suite import (
         SuiteError,
@@ -96,12 +95,24 @@ def bench(
     except KeyboardInterrupt:
         return RESUMABLE_EXIT
     if report and all(is_done(run, folder) for run in suite.runs()):
-        print(f"report: {write_report(folder)}")
+        write_reports(folder)
     elif report:
         print(f"report not written: runs of {suite.name} are still missing (other shards?); `sb3-stabq report {folder}` later")
     if counts.get("failed") or counts.get("lost"):
         return 1
     return RESUMABLE_EXIT if counts.get("interrupted") else 0
+
+
+def write_reports(results: str, reps: int = 2000) -> None:
+    """``summary.md`` (every label's numbers and plots) and, when the suite states claims, ``claims.md`` (their
+    verdicts) in the results folder."""
+    from sb3_stabq.bench.aggregate import write_report
+    from sb3_stabq.bench.claims import write_claims
+
+    print(f"report: {write_report(results, reps=reps)}")
+    claims = write_claims(results)
+    if claims is not None:
+        print(f"claims: {claims}")
 
 
 def repack_checkpoints(path: str) -> int:
@@ -148,9 +159,12 @@ def _bench_command(args: argparse.Namespace, parser: argparse.ArgumentParser) ->
 
 
 def _report_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
-    from sb3_stabq.bench.aggregate import write_report
+    from sb3_stabq.bench.suite import SuiteError
 
-    print(write_report(args.results, reps=args.reps))
+    try:
+        write_reports(args.results, reps=args.reps)
+    except (SuiteError, FileNotFoundError) as error:
+        parser.exit(2, f"sb3-stabq report: error: {error}\n")
 
 
 def _repack_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
@@ -207,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench_parser.add_argument("--labels", default=None, help="A,B: train only the runs of these labels")
     bench_parser.add_argument("--dry-run", action="store_true", help="list the runs and their zoo commands")
     bench_parser.add_argument("--no-report", action="store_true", help="do not write the report at the end")
-    report_parser = commands.add_parser("report", help="(re)write summary.md and the plots of a results folder")
+    report_parser = commands.add_parser("report", help="(re)write summary.md, claims.md and the plots of a results folder")
     report_parser.set_defaults(handler=_report_command)
     report_parser.add_argument("results", help="a results folder written by `sb3-stabq bench`")
     report_parser.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")

@@ -516,7 +516,7 @@ def test_slurm_script_passes_sigterm_on_and_requeues_and_the_requeued_task_resum
         "SLURM_JOB_ID": "4242",
         "SLURM_CPUS_PER_TASK": "1",
     }
-    script = Path(__file__).parents[1] / "benchmarks" / "slurm" / "bench_array.sbatch"
+    script = Path(__file__).parents[1] / "benchmarks" / "tools" / "slurm" / "bench_array.sbatch"
     command = ["bash", str(script), str(suite_file), str(results)]
     run = load_suite(suite_file).runs()[0]
     first = subprocess.Popen(command, cwd=tmp_path, env=environment, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)

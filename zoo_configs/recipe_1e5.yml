@@ -13,7 +13,7 @@
 #                HalfCheetah-v4 fell (2918 against 5039, chapter3_ablations_1e5); 0.02 is the RL Zoo's tuned tau of
 #                SAC on BipedalWalker-v3, a step towards the former that keeps a target network
 #    Thesis's runs on the three screen environments are those of chapter3_ablations_1e5's TD2-GN (the same command;
-#    copied by benchmarks/reuse_runs.py, which records where each came from in its run.json).
+#    copied by benchmarks/tools/reuse_runs.py, which records where each came from in its run.json).
 #
 # 2. Rule, fixed before the first run. "Interval" = the 95% stratified-bootstrap interval of the final-score IQM over
 #    the 3 seeds (sb3-stabq report); "below" = the whole interval lies below the other's. A lever is kept if its final
@@ -93,3 +93,30 @@ algorithms:
       BipedalWalker-v3: *crossq-defaults
       dm_control/cheetah-run-v0:
         env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
+# Rule 2 as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py), written before the screen
+# was read (4 of its 36 runs had finished). "higher": the intervals overlap and the lever's IQM is the higher one.
+# Chosen's claims (the targets of 3.) are added with Chosen.
+claims:
+  - title: "keep ActorGN: its IQM above Thesis's on at least 2 of the 3 screen environments, its interval below on none"
+    compare: [ActorGN, Thesis]
+    envs: &screen [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
+    verdicts: &keep {above: held, higher: held, lower: cannot tell, below: did not hold}
+    over_envs: {at_least: 2}
+  - title: "keep LR1e-3: its IQM above Thesis's on at least 2 of the 3 screen environments, its interval below on none"
+    compare: [LR1e-3, Thesis]
+    envs: *screen
+    verdicts: *keep
+    over_envs: {at_least: 2}
+  - title: "keep Noise0.1: its IQM above Thesis's on at least 2 of the 3 screen environments, its interval below on none"
+    compare: [Noise0.1, Thesis]
+    envs: *screen
+    verdicts: *keep
+    over_envs: {at_least: 2}
+  - title: "keep Tau0.02: its IQM above Thesis's on at least 2 of the 3 screen environments, its interval below on none"
+    compare: [Tau0.02, Thesis]
+    envs: *screen
+    verdicts: *keep
+    over_envs: {at_least: 2}
+figures:
+  - {file: screen.png, curves: [Thesis, ActorGN, LR1e-3, Noise0.1, Tau0.02], title: "the screen: one lever at a time"}
+  - {file: contenders.png, curves: [Thesis, TD3, SAC, CrossQ], title: "TD2GN's thesis configuration and the contenders"}

@@ -8,13 +8,14 @@ The score of a run at an evaluation is the mean return of that evaluation's dete
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import json
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from sb3_stabq.bench.runner import DONE_FILE
+from sb3_stabq.bench.runner import ATTEMPTS, DONE_FILE, LOST_ATTEMPTS
 from sb3_stabq.bench.suite import Suite, load_suite
 
 
@@ -172,10 +173,15 @@ def _interval_curve(values: np.ndarray, reps: int) -> np.ndarray:
 
 
 def plot_curves(
-    suite: Suite, curves: dict[tuple[str, str], Curves], path: Path, quantity: str = "score", reps: int = 500
+    suite: Suite,
+    curves: dict[tuple[str, str], Curves],
+    path: Path,
+    quantity: str = "score",
+    reps: int = 500,
+    title: str | None = None,
 ) -> bool:
-    """Learning curves (or Q over-estimation curves): IQM over seeds with shaded 95% intervals, one panel per
-    environment. Returns False when there is nothing to draw."""
+    """Learning curves (or Q over-estimation curves) of the suite's labels: IQM over seeds with shaded 95% intervals,
+    one panel per environment. Returns False when there is nothing to draw."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -206,6 +212,8 @@ def plot_curves(
             ax.set_yscale("symlog", linthresh=10.0)
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
+    if title:
+        figure.suptitle(title)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
@@ -241,6 +249,52 @@ def plot_final_scores(estimates: dict, path: Path) -> None:
     )
     figure.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(figure)
+
+
+def wall_clock_s(attempts: Path) -> tuple[float, int]:
+    """Wall seconds of the attempts in ``attempts`` (``attempts.jsonl``), and how many were killed without recording
+    an end: a killed attempt counts until the next one started, which bounds it from above."""
+    if not attempts.exists():
+        return 0.0, 0
+    lines = [json.loads(line) for line in attempts.read_text().splitlines()]
+    starts = [line["started"] for line in lines if "started" in line]
+    ended = {line["ended"]: line["wall_s"] for line in lines if "ended" in line}
+    total, killed = 0.0, 0
+    for index, start in enumerate(starts):
+        if start in ended:
+            total += ended[start]
+        elif index + 1 < len(starts):
+            gap = datetime.datetime.fromisoformat(starts[index + 1]) - datetime.datetime.fromisoformat(start)
+            total, killed = total + gap.total_seconds(), killed + 1
+    return total, killed
+
+
+def runs_table(suite: Suite, results: Path) -> str:
+    """Markdown: every finished run's final score, wall-clock (the sum of its attempts' times in ``attempts.jsonl``),
+    attempts, peak resident memory (the highest ``ru_maxrss`` an attempt recorded) and the commits of the package
+    that trained it."""
+    rows = ["| label | environment | seed | final score | wall-clock | attempts | peak RSS | commits |", "|---" * 8 + "|"]
+    for run in suite.runs():
+        path = run.directory(results) / DONE_FILE
+        if not path.exists():
+            continue
+        record = json.loads(path.read_text())
+        wall_s, killed = wall_clock_s(run.directory(results) / ATTEMPTS)
+        lost_s, _ = wall_clock_s(run.directory(results) / LOST_ATTEMPTS)
+        wall = f"{(wall_s or record.get('wall_s', 0.0)) / 3600:.2f} h"
+        wall += f" (at most: {killed} killed, counted until the next start)" if killed else ""
+        wall += f"; before them {lost_s / 3600:.2f} h lost with the checkpoints" if lost_s else ""
+        reused = record.get("reused_from", {})
+        commits = ", ".join(commit[:7] for commit in record.get("commits", [])) or "not recorded"
+        commits += " (dirty)" if record.get("dirty") else ""
+        commits += f"; reused from {Path(reused['results']).name}" if reused else ""
+        commits += f", whose record came in {reused['committed_in'][:7]}" if reused.get("committed_in") else ""
+        rss = f"{record['max_rss_mib']} MiB" if record.get("max_rss_mib") else "-"
+        final = f"{record['final_score']:.1f}" if "final_score" in record else "-"
+        rows.append(
+            f"| {run.label} | {run.env} | {run.seed} | {final} | {wall} | {record.get('attempts', '-')} | {rss} | {commits} |"
+        )
+    return "\n".join(rows)
 
 
 def write_report(results: str | Path, reps: int = 2000) -> Path:
@@ -291,6 +345,7 @@ def write_report(results: str | Path, reps: int = 2000) -> Path:
                   "from s0 (thesis fig. 3.2), averaged over the diagnostic's episodes.", "", q_table, ""]  # fmt: skip
         plot_curves(suite, curves, results / "q_overestimation.png", "q")
         lines += ["![Q over-estimation](q_overestimation.png)", ""]
+    lines += ["## Runs", "", runs_table(suite, results), ""]
     machine = results / "machine.json"
     commands = results / "commands.txt"
     lines += ["## How these were produced", ""]

@@ -14,6 +14,9 @@ A suite is a YAML file (see ``zoo_configs/``)::
       TD2GN: {algo: td2gn}
       TD3: {algo: td3, envs: [Navigation2D-v0],           # optional: only these of the suite's environments
             env_hyperparams: {Navigation2D-v0: {noise_std: 0.2}}}   # optional: for one environment only
+    claims:                                     # optional: the verdict rules, see sb3_stabq.bench.verdicts
+      - {title: "1. normalization helps", compare: [TD2GN, TD2], over_envs: any}
+    figures: [{file: curves.png, curves: [TD2, TD2GN]}]   # optional
 
 Every (algorithm label, environment, seed) is one RL Zoo training run; ``hyperparams`` entries override the
 algorithm's zoo YAML entry for that environment, as ``rl_zoo3 train -params`` does, and ``env_hyperparams`` override
@@ -21,7 +24,8 @@ those for one environment (an environment the zoo has no tuned entry for, such a
 with ``envs`` runs only on those environments. A suite may later grow by new labels, environments or seeds (see
 :func:`extends`): its finished runs stay valid as long as none of their commands change. Every ``checkpoint_freq`` steps
 (default :data:`DEFAULT_CHECKPOINT_FREQ`) a run writes a checkpoint it resumes from when it is interrupted
-(``sb3_stabq.infra.resume``); a checkpoint changes nothing in the run's numbers.
+(``sb3_stabq.infra.resume``); a checkpoint changes nothing in the run's numbers. ``claims`` and ``figures`` are read
+by ``sb3-stabq report`` (``claims.md``); they change no run, so a results folder accepts a suite that adds them.
 """
 
 from __future__ import annotations
@@ -33,7 +37,11 @@ from typing import Any
 
 import yaml
 
-SUITE_KEYS = {"name", "envs", "seeds", "budget", "hyperparams", "algorithms", "q_overestimation", "score_bounds"}
+from sb3_stabq.bench.verdicts import Claim, ClaimError, Figure, parse_claims, parse_figures
+
+SUITE_KEYS = {
+    "name", "envs", "seeds", "budget", "hyperparams", "algorithms", "q_overestimation", "score_bounds", "claims", "figures",
+}  # fmt: skip
 BUDGET_KEYS = {"n_timesteps", "eval_freq", "eval_episodes", "checkpoint_freq"}
 DEFAULT_CHECKPOINT_FREQ = 50_000
 ALGORITHM_KEYS = {"algo", "hyperparams", "envs", "env_hyperparams"}
@@ -78,6 +86,8 @@ class Suite:
     checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ
     algorithm_envs: dict[str, list[str]] = dataclasses.field(default_factory=dict)
     env_hyperparams: dict[str, dict[str, dict[str, Any]]] = dataclasses.field(default_factory=dict)
+    claims: tuple[Claim, ...] = ()
+    figures: tuple[Figure, ...] = ()
 
     @property
     def labels(self) -> list[str]:
@@ -220,10 +230,15 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
         ):
             raise SuiteError(f"{path}: score_bounds.{env} must be [low, high] with low < high, got {pair!r}")
         score_bounds[env] = (float(pair[0]), float(pair[1]))
+    try:
+        claims = parse_claims(data.get("claims"), set(parsed), envs, path)
+        figures = parse_figures(data.get("figures"), set(parsed), path)
+    except ClaimError as error:
+        raise SuiteError(str(error)) from None
     name = data.get("name") or Path(path).stem
     return Suite(
         name, envs, seeds, n_timesteps, eval_freq, eval_episodes, parsed, q_overestimation, score_bounds, text, checkpoints,
-        algorithm_envs, env_hyperparams,
+        algorithm_envs, env_hyperparams, claims, figures,
     )  # fmt: skip
 
 

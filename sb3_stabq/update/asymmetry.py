@@ -16,9 +16,9 @@ Estimates for Deep Reinforcement Learning"). Every :data:`UPDATE_EVERY` environm
    under-estimating one lowers it. Alpha stays in ``[ALPHA_MIN, ALPHA_MAX]``.
 
 The returns are those of the behaviour policy, exploration noise included, while Q values the noiseless policy
-after the first action: the rule leans towards pessimism by what the noise costs. ``benchmarks/auto_asymmetry_rules.py``
-compares this rule with a bandit over fixed alphas rewarded by the change in episode return (after TOP, Moskovitz
-et al. 2021).
+after the first action: the rule leans towards pessimism by what the noise costs.
+``benchmarks/measure/auto_asymmetry_rules.py`` compares this rule with a bandit over fixed alphas rewarded by the
+change in episode return (after TOP, Moskovitz et al. 2021).
 """
 
 from __future__ import annotations

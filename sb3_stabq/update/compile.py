@@ -60,7 +60,7 @@ def compile_gradient_step(step: F, cuda_graphs: bool, cpp_wrapper: bool = False)
     ``cuda_graphs``: then the replayed graph reads its inputs from static buffers and its outputs are copied
     before the next replay overwrites them. ``cpp_wrapper``: the code that calls the graph's kernels is C++
     instead of Python (for a CPU model: 4-7% faster per update and no slower to compile, measured by
-    ``benchmarks/update_levers.py``).
+    ``benchmarks/measure/update_levers.py``).
     """
     options: dict[str, Any] = {"fallback_random": True}
     if cuda_graphs:

@@ -22,3 +22,20 @@ seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10}
 algorithms:
   AQL-auto: {algo: aql, hyperparams: {asymmetry: auto}}
+# The verdict rules above as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py).
+claims:
+  - title: "1. auto is at least on par with the best fixed alpha of the grid on cheetah-run"
+    compare: [AQL-auto, {grid: tune_alpha_cheetah_run_1e5/study.db, study: aql-cheetah-run-1e5, alpha: best}]
+    envs: [dm_control/cheetah-run-v0]
+    verdicts: {above: held, overlap: held, below: did not hold}
+    over_envs: all
+    beside: [[AQL-auto, {grid: tune_alpha_cheetah_run_1e5/study.db, study: aql-cheetah-run-1e5, alpha: 0.5}]]
+  - title: "2. auto is not below alpha 0.5 (DDPG-GN of chapter3_ablations_1e5) on any environment"
+    compare: [AQL-auto, {label: DDPG-GN, suite: chapter3_ablations_1e5}]
+    verdicts: {above: held, overlap: held, below: did not hold}
+    over_envs: all
+  - title: "3. reported, no verdict: AQL-auto against TD2-GN of chapter3_ablations_1e5"
+    compare: [AQL-auto, {label: TD2-GN, suite: chapter3_ablations_1e5}]
+    verdicts: none
+figures:
+  - {file: alpha.png, logged: train/asymmetry, labels: [AQL-auto], hlines: [0.5, 0.9], ylim: [0, 1], table: [train/q_bias], at: [30000, 50000]}

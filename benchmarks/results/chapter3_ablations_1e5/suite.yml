@@ -7,7 +7,7 @@
 #   TD2-GN-noTN GroupNorm critics without target network (tau = 1: the online critic gives the target)
 #   DDPG-GN     one GroupNorm critic: AQL with alpha 0.5 (the ordinary squared error)
 # 5 x 3 x 3 = 45 runs. The HalfCheetah-v4 TD2-GN runs are reused from mujoco_1e5 (the same command: td2gn's
-# HalfCheetah-v4 entry, 1e5 steps, the same evaluation, seeds 0-2; copied by benchmarks/reuse_runs.py, which
+# HalfCheetah-v4 entry, 1e5 steps, the same evaluation, seeds 0-2; copied by benchmarks/tools/reuse_runs.py, which
 # records where each came from in its run.json). Nothing else is reused.
 #
 # Verdict rules, fixed before the first run. "Interval" = the 95% bootstrap interval of the final-score IQM over
@@ -43,3 +43,33 @@ algorithms:
   TD2-GN: {algo: td2gn}
   TD2-GN-noTN: {algo: td2gn, hyperparams: {tau: 1.0}}
   DDPG-GN: {algo: aql, hyperparams: {asymmetry: 0.5}}
+# The verdict rules above as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py).
+claims:
+  - title: "1. fig 3.3, GroupNorm is more effective than LayerNorm (TD2-GN against TD2-LN)"
+    compare: [TD2-GN, TD2-LN]
+    over_envs: any
+  - title: "2. fig 3.4, GroupNorm enables learning without target networks (TD2-GN-noTN, final against its first evaluation)"
+    compare: [TD2-GN-noTN, {label: TD2-GN-noTN, at: first}]
+    verdicts: {above: held, overlap: did not hold, below: did not hold}
+    beside: [[TD2-GN-noTN, TD2]]
+  - title: "3. fig 3.4, the best results come with both normalization and a target network (TD2-GN against TD2-GN-noTN)"
+    compare: [TD2-GN, TD2-GN-noTN]
+    over_envs: any
+  - title: "4. fig 3.4, one critic (DDPG-GN) is sometimes better in DMC, worse in MuJoCo and Box2D"
+    compare: [DDPG-GN, TD2-GN]
+    verdicts: {above: did not hold, overlap: cannot tell, below: held}
+    env_verdicts:
+      dm_control/cheetah-run-v0: {above: held, overlap: not shown on this task, below: not shown on this task}
+  - title: "5a. fig 3.5, every GroupNorm run retains positive returns"
+    retains_positive: [TD2-GN]
+  - title: "5b. fig 3.5, unlike the normalization ablations (at least one run of each of TD2, TD2-LN, TD2-GN-noTN fails to)"
+    each_fails_to_retain: [TD2, TD2-LN, TD2-GN-noTN]
+  - title: "5c. fig 3.5, the ablations vary more (TD2-GN's standard deviation of the final scores below every normalization ablation's)"
+    lowest_spread: {label: TD2-GN, against: [TD2, TD2-LN, TD2-GN-noTN], at_least: 2}
+  - title: "5. reported: runs that retain positive returns, per label (DDPG-GN is not a normalization ablation)"
+    retains_positive: [TD2, TD2-LN, TD2-GN, TD2-GN-noTN, DDPG-GN]
+    verdicts: none
+figures:
+  - {file: fig3_3.png, curves: [TD2, TD2-LN, TD2-GN], title: "fig 3.3: normalization"}
+  - {file: fig3_4.png, curves: [TD2-GN, TD2-GN-noTN, DDPG-GN, TD2], title: "fig 3.4: target network, critics"}
+  - {file: fig3_5.png, seeds: all, labels: [TD2, TD2-LN, TD2-GN, TD2-GN-noTN, DDPG-GN], title: "fig 3.5: every run"}

@@ -28,3 +28,19 @@ budget: {n_timesteps: 1000000, eval_freq: 10000, eval_episodes: 10, checkpoint_f
 algorithms:
   AQL-0.5: {algo: aql, hyperparams: {asymmetry: 0.5}}
   TD2GN: {algo: td2gn}
+# The verdict rules above as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py).
+claims:
+  - title: "1. thesis table 3.1's cell (AQL, alpha 0.5) reproduces"
+    compare: [AQL-0.5, {name: "thesis table 3.1 (10300 +- 2 s.e.)", value: 10300, interval: [10010, 10590]}]
+    verdicts: {above: held (above the thesis), overlap: held, below: did not hold}
+    over_envs: all
+  - title: "2. TD2GN closes the gap to TD3 at 1M (on par with the RL Zoo's TD3 agent)"
+    compare: [TD2GN, {name: "RL Zoo TD3 (HalfCheetah-v3, one agent)", value: 9655.666}]
+    verdicts: {above: held, overlap: held, below: did not hold}
+    over_envs: all
+  - title: "3. context, no verdict: TD2GN at 1e5 steps in these runs against mujoco_1e5's"
+    compare: [{label: TD2GN, at: 100000}, {label: TD2GN, suite: mujoco_1e5}]
+    verdicts: none
+    beside: [[{label: TD2GN, at: 100000}, {label: TD3, suite: mujoco_1e5}]]
+figures:
+  - {file: curves.png, seeds: all, hlines: [10010, 10590, 9655.666], title: "HalfCheetah-v4, 1M steps (lines: the thesis' 10300 +- 2 s.e., the zoo's TD3 9656)"}

@@ -8,7 +8,7 @@ size, and the buffer rows added since the previous checkpoint. Reported: the sec
 the checkpoint folder after each, and the time to find and check the newest checkpoint and rebuild the buffer from
 it (what a resumed run does).
 
-    python benchmarks/checkpoint_cost.py --output benchmarks/results/checkpoint_cost.md
+    python benchmarks/measure/checkpoint_cost.py --output benchmarks/results/checkpoint_cost.md
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def main() -> None:
     lines = [
         "# Checkpoint cost of a 1M-step Humanoid-v4 run",
         "",
-        f"Command: `python {' '.join(['benchmarks/checkpoint_cost.py', *sys.argv[1:]])}`",
+        f"Command: `python {' '.join(['benchmarks/measure/checkpoint_cost.py', *sys.argv[1:]])}`",
         "",
         f"Machine: {machine()}; the checkpoints on this machine's disk (`/tmp`).",
         "",

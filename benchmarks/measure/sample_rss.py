@@ -2,7 +2,7 @@
 RSS over a whole run without adding a callback to it (a checkpointed run must resume with the callbacks it started
 with). One CSV row per run and sample; runs that end are left, new ones joined.
 
-    nohup python benchmarks/sample_rss.py --output benchmarks/results/halfcheetah_1m/rss.csv --every 60 \
+    nohup python benchmarks/measure/sample_rss.py --output benchmarks/results/halfcheetah_1m/rss.csv --every 60 \
         --under benchmarks/results/halfcheetah_1m &
 
 Columns: ``time`` (ISO), ``run`` (the run folder, from the zoo command's ``-f``), ``pid``, ``rss_mib`` (``VmRSS``),

@@ -2,7 +2,7 @@
 # Train suites one after another on N lanes (one zoo run per lane, so N cores), each suite in
 # benchmarks/results/<suite>:
 #
-#     nohup setsid benchmarks/queue.sh 2 halfcheetah_1m auto_asymmetry_1e5 chapter3_ablations_1e5 > queue.log 2>&1 &
+#     nohup setsid benchmarks/tools/queue.sh 2 halfcheetah_1m auto_asymmetry_1e5 chapter3_ablations_1e5 > queue.log 2>&1 &
 #
 # Every lane runs `sb3-stabq bench zoo_configs/<suite>.yml --jobs 1` for each suite in turn. The runs' locks keep
 # two lanes off the same run, so a lane that finds nothing left to start in a suite (the rest finished, or trained by

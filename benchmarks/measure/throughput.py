@@ -13,7 +13,7 @@ use. Reported:
   (``critic_arch="residual"``, 2 blocks of 2048/1024);
 - a profile of the compiled TD2GN update, kernel by kernel.
 
-    python benchmarks/throughput.py --rounds 3 --steps 2000 --output benchmarks/results/throughput.md
+    python benchmarks/measure/throughput.py --rounds 3 --steps 2000 --output benchmarks/results/throughput.md
 """
 
 from __future__ import annotations
@@ -281,7 +281,7 @@ def main() -> None:
         print(json.dumps({"table": profile_compiled_update(100)}))
         return
 
-    command = "python " + " ".join(["benchmarks/throughput.py", *sys.argv[1:]])
+    command = "python " + " ".join(["benchmarks/measure/throughput.py", *sys.argv[1:]])
     lines = [
         f"# Training throughput, {ENV_ID}",
         "",

@@ -3,7 +3,7 @@ step 100): its defaults (critic [1024, 1024]) against the RL Zoo's MuJoCo entry 
 policy_delay 3). zoo_configs/recipe_1e5.yml chose CrossQ's hyperparameters by these rates (a run must fit in 3 hours
 here). Run on quiet cores:
 
-    python benchmarks/crossq_rate.py
+    python benchmarks/measure/crossq_rate.py
 """
 
 import time

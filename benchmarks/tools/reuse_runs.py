@@ -1,6 +1,6 @@
 """Copy finished runs of one suite into another suite's results folder, where both suites run the same command.
 
-    python benchmarks/reuse_runs.py SOURCE_SUITE.yml SOURCE_RESULTS SOURCE_LABEL TARGET_SUITE.yml TARGET_RESULTS \
+    python benchmarks/tools/reuse_runs.py SOURCE_SUITE.yml SOURCE_RESULTS SOURCE_LABEL TARGET_SUITE.yml TARGET_RESULTS \
         TARGET_LABEL --env ENV
 
 Each seed's run folder and log are copied; its ``run.json`` keeps the original record and adds ``reused_from``

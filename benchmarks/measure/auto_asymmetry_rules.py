@@ -11,7 +11,7 @@ Two measurements on Pendulum-v1 (TD2GN, every 1000 steps an adjustment, as the p
    alpha after 4.5k steps (it should rise, resp. fall);
 2. learning: the final return (10 deterministic episodes) after 10k steps, 3 seeds, against fixed alpha 0.5.
 
-    python benchmarks/auto_asymmetry_rules.py --output benchmarks/results/auto_asymmetry_rules.md
+    python benchmarks/measure/auto_asymmetry_rules.py --output benchmarks/results/auto_asymmetry_rules.md
 """
 
 from __future__ import annotations
@@ -99,7 +99,7 @@ def main() -> None:
     lines = [
         '# `asymmetry="auto"`: two rules measured (Pendulum-v1, TD2GN)',
         "",
-        f"Command: `python benchmarks/auto_asymmetry_rules.py --output {args.output}` (steps {args.steps}, seeds "
+        f"Command: `python benchmarks/measure/auto_asymmetry_rules.py --output {args.output}` (steps {args.steps}, seeds "
         f"{args.seeds}); {machine()}, one thread.",
         "",
         "## 1. A known bias: alpha after the adjustments at 2.5k, 3.5k and 4.5k steps (from 0.5)",

@@ -7,7 +7,7 @@ use, and the bytes in mmapped chunks). The report has, per environment: RSS when
 end, the ratio to SB3 TD3's RSS at the end, the slope of RSS over the last 20k steps (least squares, MB per
 1000 steps) against TD3's, and a plot of RSS against steps.
 
-    python benchmarks/memory.py --jobs 2
+    python benchmarks/measure/memory.py --jobs 2
 
 runs the committed plan (``PLAN``: every contender on walker-walk, ours and SB3's on Humanoid-v4, 50k steps,
 learning from 5k) into ``benchmarks/results/memory/`` and writes ``summary.md`` and ``summary.png`` there. A run whose
@@ -137,7 +137,7 @@ def report(args: argparse.Namespace, plan: dict[str, list[str]]) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    command = "python " + " ".join(["benchmarks/memory.py", *sys.argv[1:]])
+    command = "python " + " ".join(["benchmarks/measure/memory.py", *sys.argv[1:]])
     lines = [
         "# Resident memory over long runs",
         "",

@@ -2,7 +2,7 @@
 among, on HalfCheetah-v4 with TD2GN's defaults (a buffer of 20k transitions, 1000-step episodes truncated by the
 time limit). Interleaved rounds, medians.
 
-    python benchmarks/auto_asymmetry_cost.py --output benchmarks/results/auto_asymmetry_cost.md
+    python benchmarks/measure/auto_asymmetry_cost.py --output benchmarks/results/auto_asymmetry_cost.md
 """
 
 from __future__ import annotations
@@ -42,8 +42,8 @@ def main() -> None:
     lines = [
         '# What `asymmetry="auto"` costs (TD2GN, HalfCheetah-v4, eager update, one thread)',
         "",
-        f"Command: `python benchmarks/auto_asymmetry_cost.py --output {args.output}`; {args.rounds} interleaved rounds,"
-        f" medians; {machine()}.",
+        f"Command: `python benchmarks/measure/auto_asymmetry_cost.py --output {args.output}`; {args.rounds} interleaved"
+        f" rounds, medians; {machine()}.",
         "",
         "| one adjustment (every 1000 steps) | 1000 gradient steps | ratio |",
         "|---|---|---|",

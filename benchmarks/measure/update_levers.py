@@ -14,7 +14,7 @@ Levers (HalfCheetah-v4, batch 256, [256, 256], one thread, ``model.train(gradien
 - and the compile time of the first gradient step with and without the C++ wrapper, in fresh processes with an empty
   and then a warm Inductor cache.
 
-    python benchmarks/update_levers.py --output benchmarks/results/update_levers.md
+    python benchmarks/measure/update_levers.py --output benchmarks/results/update_levers.md
 """
 
 from __future__ import annotations
@@ -142,7 +142,7 @@ def main() -> None:
     lines = [
         f"# Levers of the update, each on its own ({ENV_ID})",
         "",
-        f"Command: `python {' '.join(['benchmarks/update_levers.py', *sys.argv[1:]])}`",
+        f"Command: `python {' '.join(['benchmarks/measure/update_levers.py', *sys.argv[1:]])}`",
         "",
         f"Machine: {machine()}",
         "",

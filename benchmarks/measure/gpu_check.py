@@ -1,6 +1,6 @@
 """TD2GN eager / compiled / CUDA-graph-captured against SB3 TD3 and SAC on one GPU, in one run (steps/s).
 
-Run through ``benchmarks/gpu_check.sh`` on a machine with an NVIDIA GPU (it installs what is missing from
+Run through ``benchmarks/measure/gpu_check.sh`` on a machine with an NVIDIA GPU (it installs what is missing from
 ``.whl/``). Each contender trains in a fresh process: ``learning_starts`` random steps, 50 warm-up steps (the
 compilation), then ``--steps`` timed steps. Before the timings, a check that the compiled and the captured
 update compute what the eager one computes on a fixed batch (largest parameter difference after 3 updates).
@@ -97,7 +97,7 @@ def main() -> None:
     if not th.cuda.is_available():
         sys.exit(f"No CUDA device here (torch {th.__version__}, torch.cuda.is_available() is False): run this on a GPU.")
     print(f"# GPU check: {th.cuda.get_device_name()}, {env_id()}\n\nMachine: {machine()}; CUDA {th.version.cuda}\n")
-    print(f"Command: `bash benchmarks/gpu_check.sh --steps {args.steps}` ({time.strftime('%Y-%m-%d %H:%M')})\n")
+    print(f"Command: `bash benchmarks/measure/gpu_check.sh --steps {args.steps}` ({time.strftime('%Y-%m-%d %H:%M')})\n")
     differences = _child("--equality")
     print(
         "Largest parameter difference to the eager update after 3 updates on a fixed batch: "

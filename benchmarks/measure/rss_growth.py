@@ -2,7 +2,7 @@
 and ``anon_mib`` against ``step``, leaving out each process's first ``--skip`` steps (after a resume, the restored
 buffer's pages become resident then). Prints a markdown table.
 
-    python benchmarks/rss_growth.py benchmarks/results/halfcheetah_1m/rss.csv --skip 60000 --pids 12905 12914
+    python benchmarks/measure/rss_growth.py benchmarks/results/halfcheetah_1m/rss.csv --skip 60000 --pids 12905 12914
 """
 
 from __future__ import annotations

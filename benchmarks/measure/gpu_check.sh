@@ -2,9 +2,9 @@
 # TD2GN eager / compiled / CUDA-graph-captured against SB3 TD3 and SAC on the same GPU, in one run (steps/s).
 # Under 5 minutes on one H100-class GPU. Output: markdown on stdout (commit it as benchmarks/results/gpu_check.md).
 #
-#   bash benchmarks/gpu_check.sh --fetch-wheels   # here, with PyPI: the pure-Python packages a bare GPU image lacks,
+#   bash benchmarks/measure/gpu_check.sh --fetch-wheels   # here, with PyPI: the pure-Python packages a bare GPU image lacks,
 #                                                 # into .whl/ (git-ignored), for Python 3.12
-#   bash benchmarks/gpu_check.sh                  # on the GPU machine (Python with a CUDA build of torch), repo root
+#   bash benchmarks/measure/gpu_check.sh                  # on the GPU machine (Python with a CUDA build of torch), repo root
 #
 # The GPU machine needs torch with CUDA and numpy/pandas/matplotlib (a PyTorch image has them); stable-baselines3,
 # gymnasium (and mujoco, for HalfCheetah-v4 instead of Pendulum-v1) come from .whl/ when they are not installed.
@@ -28,5 +28,5 @@ if compgen -G ".whl/*.whl" >/dev/null; then
     export PYTHONPATH="$PYTHONPATH:/tmp/sb3_stabq_site"
 fi
 export MUJOCO_GL=egl PYTHONUNBUFFERED=1 PYTHONWARNINGS=ignore
-cd benchmarks
+cd benchmarks/measure
 python3 gpu_check.py "$@"

@@ -7,7 +7,7 @@ Same numbers (checked below); this measures whether the layout pays on this CPU 
 them, eager: the batch-major ``F.layer_norm`` and the package's native AVX-512 GroupNorm kernel
 (``sb3_stabq.networks.native``), the two choices of the eager update; and the forward alone of each.
 
-    python benchmarks/groupnorm_layout.py --output benchmarks/results/groupnorm_layout.md
+    python benchmarks/measure/groupnorm_layout.py --output benchmarks/results/groupnorm_layout.md
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def main() -> None:
     lines = [
         "# GroupNorm layout: batch-major (the package) against feature-major, and the native kernel",
         "",
-        "Command: `python benchmarks/groupnorm_layout.py" + (f" --output {args.output}`" if args.output else "`"),
+        "Command: `python benchmarks/measure/groupnorm_layout.py" + (f" --output {args.output}`" if args.output else "`"),
         "",
         f"Machine: {machine()}; one thread; (2, 256, 256) activations, 16 groups; GroupNorm + ReLU.",
         "",

@@ -4,7 +4,7 @@
 # SLURM_ARRAY_TASK_MIN), so the array's size is the number of shards. Runs are locked and never trained twice;
 # resubmitting the same array resumes the suite. The last task to finish writes the report (or: sb3-stabq report).
 #
-#   sbatch --array=1-8 benchmarks/slurm/bench_array.sbatch zoo_configs/mujoco_small.yml results/mujoco_small
+#   sbatch --array=1-8 benchmarks/tools/slurm/bench_array.sbatch zoo_configs/mujoco_small.yml results/mujoco_small
 #
 # Preemption and time limits: Slurm sends SIGTERM to this script 120 s before it stops the task (--signal), this
 # script passes it on to the runner, every zoo run writes a checkpoint and exits, and the task is requeued

@@ -2,7 +2,7 @@
 label), from the finished runs that ``sb3-stabq report`` reads; with ``--per-seed``, one row per seed instead. The
 result READMEs quote these rows.
 
-    python benchmarks/curve_table.py benchmarks/results/mujoco_1e5 [--per-seed]
+    python benchmarks/tools/curve_table.py benchmarks/results/mujoco_1e5 [--per-seed]
 """
 
 from __future__ import annotations
