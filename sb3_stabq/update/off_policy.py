@@ -328,13 +328,17 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         if math.isfinite(self._q_bias):
             self.logger.record("train/q_bias", self._q_bias)
 
-    def _monte_carlo_points(self) -> tuple[Any, th.Tensor, th.Tensor] | None:
+    def _monte_carlo_points(self, since_step: int = 0) -> tuple[Any, th.Tensor, th.Tensor] | None:
         """Observations, actions and observed discounted returns of up to ``MAX_POINTS`` steps of the newest finished
-        episodes in the replay buffer (``None`` if there are none yet)."""
+        episodes in the replay buffer (``None`` if there are none yet); ``since_step``: only the rows of the steps
+        from that one on (e.g. ``learning_starts``, to leave out the warm-up's random actions)."""
         buffer = self.replay_buffer
         assert buffer is not None
         filled = buffer.buffer_size if buffer.full else buffer.pos
-        count = min(filled, auto_asymmetry.WINDOW)
+        first_row = 0 if buffer.full else -(-since_step // buffer.n_envs)
+        count = min(filled - first_row, auto_asymmetry.WINDOW)
+        if count <= 0:
+            return None
         rows = (buffer.pos - count + np.arange(count)) % buffer.buffer_size
         dones, timeouts = buffer.dones[rows], buffer.timeouts[rows] * buffer.dones[rows]
         tail_values = np.zeros(dones.shape)
