@@ -34,7 +34,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_stabq import AQL
-from sb3_stabq.update.asymmetry import monte_carlo_returns, relative_q_bias, tail_horizon
+from sb3_stabq.update.asymmetry import AsymmetryCalibrator, monte_carlo_returns, relative_q_bias, tail_horizon
 
 ENV_ID = "BipedalWalker-v3"
 EVERY = 1000
@@ -63,7 +63,7 @@ class BiasDiagnosis(BaseCallback):
         model.policy.set_training_mode(False)
         row = {"step": float(self.num_timesteps), "alpha": float(model.asymmetry_tensor), "rule": float(model._q_bias)}
         for name, since in (("all_rows", 0), ("after_learning_starts", model.learning_starts)):
-            points = model._monte_carlo_points(since_step=since)
+            points = model._monte_carlo_points(AsymmetryCalibrator(model.gamma, since_step=since))
             row[name] = float("nan") if points is None else self._bias(*points)
         row.update(self._greedy())
         recent = [r for step, r, _ in self.episode_returns if step > self.num_timesteps - 5 * EVERY]

@@ -23,11 +23,16 @@ change in episode return (after TOP, Moskovitz et al. 2021).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.vec_env import VecNormalize
 
 UPDATE_EVERY = 1000  # environment steps between two adjustments
 WARMUP_STEPS = 2000  # the first adjustment comes this many steps after learning_starts (the critic has learned a bit)
@@ -122,3 +127,77 @@ def asymmetry_step(alpha: float, bias: float) -> float:
     """Step 3: ``logit(alpha) += LEARNING_RATE * clip(bias, -1, 1)``, kept in ``[ALPHA_MIN, ALPHA_MAX]``."""
     logit = math.log(alpha / (1.0 - alpha)) + LEARNING_RATE * max(-1.0, min(1.0, bias))
     return min(ALPHA_MAX, max(ALPHA_MIN, 1.0 / (1.0 + math.exp(-logit))))
+
+
+def _take(array: np.ndarray | dict[str, np.ndarray], rows: np.ndarray, envs: np.ndarray) -> Any:
+    """``array[rows, envs]`` of a buffer's storage, for each key of a Dict observation."""
+    if isinstance(array, dict):
+        return {key: value[rows, envs] for key, value in array.items()}
+    return array[rows, envs]
+
+
+@dataclasses.dataclass(frozen=True)
+class AsymmetryCalibrator:
+    """
+    The rule above as one object, which the algorithm calls at each adjustment: :meth:`points` reads the replay
+    buffer (its public arrays only), the algorithm evaluates its critic there, and :meth:`next_alpha` turns the
+    critic's values into alpha's next value.
+
+    :param gamma: the algorithm's discount
+    :param since_step: leave out the rows of the steps before this one (``learning_starts``: the warm-up's random
+        actions)
+    """
+
+    gamma: float
+    since_step: int = 0
+
+    def points(
+        self,
+        buffer: ReplayBuffer,
+        bootstrap: Callable[[Any], np.ndarray],
+        vec_normalize_env: VecNormalize | None = None,
+    ) -> tuple[Any, np.ndarray, np.ndarray] | None:
+        """
+        Observations, actions and observed discounted returns of up to :data:`MAX_POINTS` steps of the finished
+        episodes among the newest :data:`WINDOW` rows (steps 1 of the rule), ``None`` if there are none yet.
+
+        :param bootstrap: the value of a batch of (normalized) next observations at a time-limit truncation,
+            ``min_i Q_target(s_T, pi(s_T))``
+        :param vec_normalize_env: the ``VecNormalize`` wrapper whose statistics normalize observations and rewards
+        """
+        normalize_obs = (lambda obs: obs) if vec_normalize_env is None else vec_normalize_env.normalize_obs
+        normalize_reward = (
+            (lambda reward: reward)
+            if vec_normalize_env is None
+            else (lambda reward: vec_normalize_env.normalize_reward(reward).astype(np.float32))
+        )
+        filled = buffer.buffer_size if buffer.full else buffer.pos
+        first_row = 0 if buffer.full else -(-self.since_step // buffer.n_envs)
+        count = min(filled - first_row, WINDOW)
+        if count <= 0:
+            return None
+        rows = (buffer.pos - count + np.arange(count)) % buffer.buffer_size
+        dones, timeouts = buffer.dones[rows], buffer.timeouts[rows] * buffer.dones[rows]
+        tail_values = np.zeros(dones.shape)
+        truncated = np.nonzero(timeouts)
+        if len(truncated[0]):  # bootstrap a time limit's tail
+            next_rows = rows[truncated[0]]
+            if buffer.optimize_memory_usage:
+                next_observations = _take(buffer.observations, (next_rows + 1) % buffer.buffer_size, truncated[1])
+            else:
+                next_observations = _take(buffer.next_observations, next_rows, truncated[1])
+            tail_values[truncated] = bootstrap(normalize_obs(next_observations))
+        rewards = normalize_reward(buffer.rewards[rows])
+        returns, eligible = monte_carlo_returns(rewards, dones, timeouts, tail_values, self.gamma, tail_horizon(self.gamma))
+        steps, envs = np.nonzero(eligible)
+        if len(steps) == 0:
+            return None
+        pick = np.linspace(0, len(steps) - 1, min(MAX_POINTS, len(steps))).round().astype(int)
+        steps, envs = steps[pick], envs[pick]
+        observations = normalize_obs(_take(buffer.observations, rows[steps], envs))
+        return observations, buffer.actions[rows[steps], envs], returns[steps, envs]
+
+    def next_alpha(self, alpha: float, q_values: th.Tensor, returns: th.Tensor) -> tuple[float, float]:
+        """Steps 2 and 3: alpha's next value from the critic's values at the points, and the relative bias ``b``."""
+        bias = relative_q_bias(q_values, returns)
+        return asymmetry_step(alpha, bias), bias

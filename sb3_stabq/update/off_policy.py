@@ -152,8 +152,6 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
                 f"asymmetry={self.asymmetry!r}: {type(self).__name__}'s soft Q-values include the entropy bonus, which "
                 "the observed returns that 'auto' calibrates against do not; pass a fixed alpha, or use TD2GN / AQL."
             )
-        if not self._auto_asymmetry:
-            self.asymmetry = initial_asymmetry
         if not 0.0 <= self.tau <= 1.0:
             raise ValueError(
                 f"tau={self.tau!r} must be in [0, 1]: 0.005 is the usual EMA rate, 1.0 means no target network, "
@@ -185,8 +183,10 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         )
         self._reset_update_state()
         self._use_compiled = self.compile_update in (True, "cuda-graphs")
-        # alpha as a tensor: the compiled update reads it as an input, so that changing it does not recompile
+        # alpha as the update reads it, fixed or "auto" (``asymmetry`` stays the user's value): an input of the
+        # compiled update, so that changing it does not recompile
         self.asymmetry_tensor = th.tensor(initial_asymmetry, device=self.device)
+        self._calibrator = auto_asymmetry.AsymmetryCalibrator(self.gamma) if self._auto_asymmetry else None
 
     def _reset_update_state(self) -> None:
         """Forget the optimizer-state views and the compiled step (after loading, which replaces the state)."""
@@ -300,8 +300,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
                 data.rewards, data.dones, discounts, target_critic(data.next_observations, next_actions)
             )
         current_q = self.critic(data.observations, data.actions)
-        alpha = self.asymmetry_tensor if self._auto_asymmetry else self.asymmetry
-        loss = ensemble_critic_loss(current_q, target_q, alpha)  # type: ignore[arg-type]  # a float unless "auto"
+        loss = ensemble_critic_loss(current_q, target_q, self.asymmetry_tensor)
         return self._optimizer_step(self.critic.optimizer, loss, lr), current_q.detach().mean()
 
     def _adjust_asymmetry(self) -> None:
@@ -316,56 +315,37 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         if self.num_timesteps >= self._next_asymmetry_update:
             self._next_asymmetry_update = self.num_timesteps + auto_asymmetry.UPDATE_EVERY
             self.policy.set_training_mode(False)  # the critic and actor evaluate; train() sets training mode after
-            points = self._monte_carlo_points()
+            assert self._calibrator is not None
+            points = self._monte_carlo_points(self._calibrator)
             if points is not None:
                 observations, actions, returns = points
                 with th.no_grad():
                     q_values = self.critic(observations, actions).amin(dim=0).squeeze(-1)
-                self._q_bias = auto_asymmetry.relative_q_bias(q_values, returns)
-                alpha = auto_asymmetry.asymmetry_step(float(self.asymmetry_tensor), self._q_bias)
+                alpha, self._q_bias = self._calibrator.next_alpha(float(self.asymmetry_tensor), q_values, returns)
                 self.asymmetry_tensor.fill_(alpha)
         self.logger.record("train/asymmetry", float(self.asymmetry_tensor))
         if math.isfinite(self._q_bias):
             self.logger.record("train/q_bias", self._q_bias)
 
-    def _monte_carlo_points(self, since_step: int = 0) -> tuple[Any, th.Tensor, th.Tensor] | None:
-        """Observations, actions and observed discounted returns of up to ``MAX_POINTS`` steps of the newest finished
-        episodes in the replay buffer (``None`` if there are none yet); ``since_step``: only the rows of the steps
-        from that one on (e.g. ``learning_starts``, to leave out the warm-up's random actions)."""
-        buffer = self.replay_buffer
-        assert buffer is not None
-        filled = buffer.buffer_size if buffer.full else buffer.pos
-        first_row = 0 if buffer.full else -(-since_step // buffer.n_envs)
-        count = min(filled - first_row, auto_asymmetry.WINDOW)
-        if count <= 0:
-            return None
-        rows = (buffer.pos - count + np.arange(count)) % buffer.buffer_size
-        dones, timeouts = buffer.dones[rows], buffer.timeouts[rows] * buffer.dones[rows]
-        tail_values = np.zeros(dones.shape)
-        truncated = np.nonzero(timeouts)
-        if len(truncated[0]):  # bootstrap a time limit's tail: min_i Q_target(s_T, pi(s_T))
-            next_rows = rows[truncated[0]]
-            if buffer.optimize_memory_usage:
-                next_observations = _take(buffer.observations, (next_rows + 1) % buffer.buffer_size, truncated[1])
-            else:
-                next_observations = _take(buffer.next_observations, next_rows, truncated[1])  # type: ignore[attr-defined]
-            next_observations = self._as_tensor(buffer._normalize_obs(next_observations, self._vec_normalize_env))
-            target_critic = self.critic if self.critic_target is None else self.critic_target
+    def _monte_carlo_points(self, calibrator: auto_asymmetry.AsymmetryCalibrator) -> tuple[Any, th.Tensor, th.Tensor] | None:
+        """``calibrator``'s points of the replay buffer (observations, actions, observed returns) as tensors."""
+        assert self.replay_buffer is not None
+        target_critic = self.critic if self.critic_target is None else self.critic_target
+
+        def bootstrap(next_observations: Any) -> np.ndarray:  # min_i Q_target(s_T, pi(s_T))
+            observations = self._as_tensor(next_observations)
             with th.no_grad():
-                values = target_critic(next_observations, self.actor(next_observations)).amin(dim=0).squeeze(-1)
-            tail_values[truncated] = values.cpu().numpy()
-        rewards = buffer._normalize_reward(buffer.rewards[rows], self._vec_normalize_env)
-        horizon = auto_asymmetry.tail_horizon(self.gamma)
-        returns, eligible = auto_asymmetry.monte_carlo_returns(rewards, dones, timeouts, tail_values, self.gamma, horizon)
-        steps, envs = np.nonzero(eligible)
-        if len(steps) == 0:
+                return target_critic(observations, self.actor(observations)).amin(dim=0).squeeze(-1).cpu().numpy()
+
+        points = calibrator.points(self.replay_buffer, bootstrap, self._vec_normalize_env)
+        if points is None:
             return None
-        pick = np.linspace(0, len(steps) - 1, min(auto_asymmetry.MAX_POINTS, len(steps))).round().astype(int)
-        steps, envs = steps[pick], envs[pick]
-        observations = _take(buffer.observations, rows[steps], envs)
-        observations = self._as_tensor(buffer._normalize_obs(observations, self._vec_normalize_env))
-        actions = th.as_tensor(buffer.actions[rows[steps], envs], device=self.device)
-        return observations, actions, th.as_tensor(returns[steps, envs], dtype=th.float32, device=self.device)
+        observations, actions, returns = points
+        return (
+            self._as_tensor(observations),
+            th.as_tensor(actions, device=self.device),
+            th.as_tensor(returns, dtype=th.float32, device=self.device),
+        )
 
     def _as_tensor(self, observations: Any) -> Any:
         return obs_as_tensor(observations, self.device)  # type: ignore[arg-type]
@@ -508,6 +488,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             "_lr_tensor",
             "_use_compiled",
             "_auto_asymmetry",
+            "_calibrator",
             "asymmetry_tensor",  # saved as a torch variable
         ]
 
@@ -517,10 +498,3 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "actor.optimizer", "critic.optimizer"], ["asymmetry_tensor"]
-
-
-def _take(array: np.ndarray | dict[str, np.ndarray], rows: np.ndarray, envs: np.ndarray) -> Any:
-    """``array[rows, envs]`` of a buffer's storage, for each key of a Dict observation."""
-    if isinstance(array, dict):
-        return {key: value[rows, envs] for key, value in array.items()}
-    return array[rows, envs]
