@@ -2,6 +2,7 @@
 against are right on known numbers; alpha is saved and loaded; the compiled update reads it without recompiling."""
 
 import json
+import math
 import subprocess
 import sys
 import zipfile
@@ -59,10 +60,22 @@ def test_the_rule_moves_alpha_with_the_bias_and_keeps_it_inside():
     assert relative_q_bias(th.tensor([3.0, 5.0]), th.tensor([2.0, 2.0])) == pytest.approx(1.0)  # mean(1, 3) / 2
     assert asymmetry_step(0.5, 0.3) > 0.5 > asymmetry_step(0.5, -0.3)  # over-estimation raises alpha
     assert asymmetry_step(0.5, 50.0) == asymmetry_step(0.5, 1.0)  # the step is clipped
-    alpha = 0.5
-    for _ in range(1000):
-        alpha = asymmetry_step(alpha, 1.0)
-    assert alpha == auto.ALPHA_MAX < 1.0
+    # a bias that persists holds logit(alpha) LEARNING_RATE / LEAK (one unit) above the initial alpha's ...
+    for initial in (0.5, 0.7):
+        alpha = initial
+        for _ in range(300):
+            alpha = asymmetry_step(alpha, 1.0, initial)
+        expected = 1.0 / (1.0 + math.exp(-(math.log(initial / (1 - initial)) + auto.LEARNING_RATE / auto.LEAK)))
+        assert alpha == pytest.approx(expected)
+        # ... and when it goes away, alpha comes back: 1 - LEAK of the excursion is left after each adjustment
+        excursion = math.log(alpha / (1 - alpha)) - math.log(initial / (1 - initial))
+        after = asymmetry_step(alpha, 0.0, initial)
+        assert math.log(after / (1 - after)) - math.log(initial / (1 - initial)) == pytest.approx((1 - auto.LEAK) * excursion)
+        for _ in range(60):
+            after = asymmetry_step(after, 0.0, initial)
+        assert after == pytest.approx(initial, abs=1e-3)
+    assert asymmetry_step(auto.ALPHA_MIN, -1.0, auto.ALPHA_MIN) == auto.ALPHA_MIN
+    assert asymmetry_step(auto.ALPHA_MAX, 1.0, auto.ALPHA_MAX) == auto.ALPHA_MAX
 
 
 def _biased_model(shift, n_envs=1, **kwargs):

@@ -34,7 +34,14 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_stabq import AQL
-from sb3_stabq.update.asymmetry import AsymmetryCalibrator, monte_carlo_returns, relative_q_bias, tail_horizon
+from sb3_stabq.update.asymmetry import (
+    LEAK,
+    AsymmetryCalibrator,
+    asymmetry_step,
+    monte_carlo_returns,
+    relative_q_bias,
+    tail_horizon,
+)
 
 ENV_ID = "BipedalWalker-v3"
 EVERY = 1000
@@ -176,6 +183,32 @@ def report(output: Path, seeds: list[int]) -> None:
                      ("alpha", "rule", "all_rows", "after_learning_starts", "greedy")]  # fmt: skip
             cells += [f"{np.nanmean(run[key][block]):.0f}" for key in ("train_return", "greedy_return", "greedy_length")]
             lines.append(f"| {seed} | {start + 1}-{start + 10_000} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## The rule's two versions on these biases (open loop)",
+        "",
+        "Alpha that each version gives to the sequence of b the runs measured at their adjustments (`rule`, one per "
+        "1000 steps from 13000), from 0.5. Open loop: b itself came from the first version's alpha. The first "
+        f"version's replay is checked against the runs' own alpha. The second leaks {LEAK} of the excursion per "
+        "adjustment (`sb3_stabq.update.asymmetry`).",
+        "",
+        "| seed | version | alpha at 20k | 30k | 40k | 50k | 60k | highest |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for seed, run in runs.items():
+        adjustments = run["step"] >= 13_000
+        steps, biases = run["step"][adjustments], run["rule"][adjustments]
+        for version, leak in (("first (recorded)", None), ("first (replayed)", 0.0), ("second", LEAK)):
+            if leak is None:
+                alphas = run["alpha"][adjustments]
+            else:
+                alpha, trajectory = 0.5, []
+                for bias in biases:
+                    alpha = asymmetry_step(alpha, float(bias), 0.5, leak) if np.isfinite(bias) else alpha
+                    trajectory.append(alpha)
+                alphas = np.array(trajectory)
+            at = [f"{alphas[np.searchsorted(steps, s)]:.2f}" if s <= steps[-1] else "-" for s in (2e4, 3e4, 4e4, 5e4, 6e4)]
+            lines.append(f"| {seed} | {version} | " + " | ".join(at) + f" | {alphas.max():.2f} |")
     lines += ["", "![b and alpha over training](bias.png)", ""]
     walls = ", ".join(f"{float(run['wall_s']) / 60:.0f} min" for run in runs.values())
     lines += [f"Wall-clock per seed (sharing the cores with other runs): {walls}.", ""]

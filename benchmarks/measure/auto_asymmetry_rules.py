@@ -1,7 +1,9 @@
-"""Two rules for ``asymmetry="auto"``, measured before choosing one (issue 23).
+"""Rules for ``asymmetry="auto"``, measured before choosing one (issues 23 and 36).
 
 - ``calibration``: the package's rule (``sb3_stabq.update.asymmetry``): alpha follows the critic's bias against the
-  discounted returns observed in the replay buffer (after ACC, Dorka et al. 2022).
+  discounted returns observed in the replay buffer (after ACC, Dorka et al. 2022), its excursion leaking back to the
+  initial alpha (the rule's second version, issue 36);
+- ``calibration, first version``: the same without the leak (issue 23's rule);
 - ``bandit``: a prototype, here only: EXP3 over the fixed alphas {0.3, 0.5, 0.7, 0.9}, rewarded by the change of the
   mean episode return between two adjustments (after TOP, Moskovitz et al. 2021, which picks its optimism per
   episode this way).
@@ -17,6 +19,7 @@ Two measurements on Pendulum-v1 (TD2GN, every 1000 steps an adjustment, as the p
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -64,6 +67,8 @@ def _model(rule: str, seed: int, shift: float = 0.0) -> TD2GN:
     cls = BanditTD2GN if rule == "bandit" else TD2GN
     asymmetry: Any = 0.5 if rule == "fixed 0.5" else "auto"
     model = cls("MlpPolicy", "Pendulum-v1", asymmetry=asymmetry, learning_starts=500, seed=seed, compile_update=False)
+    if rule == "calibration, first version":
+        model._calibrator = dataclasses.replace(model._calibrator, leak=0.0)
     if shift:
         with th.no_grad():
             model.critic.q_net.head.bias.add_(shift)
@@ -97,7 +102,7 @@ def main() -> None:
     th.set_num_threads(1)
     start = time.time()
     lines = [
-        '# `asymmetry="auto"`: two rules measured (Pendulum-v1, TD2GN)',
+        '# `asymmetry="auto"`: the rules measured (Pendulum-v1, TD2GN)',
         "",
         f"Command: `python benchmarks/measure/auto_asymmetry_rules.py --output {args.output}` (steps {args.steps}, seeds "
         f"{args.seeds}); {machine()}, one thread.",
@@ -107,7 +112,7 @@ def main() -> None:
         "| rule | critics start at +1000 (over-estimate: alpha should rise) | at -3000 (under-estimate: should fall) |",
         "|---|---|---|",
     ]
-    for rule in ("calibration", "bandit"):
+    for rule in ("calibration", "calibration, first version", "bandit"):
         over, under = (known_bias(rule, shift) for shift in (1000.0, -3000.0))
         lines.append(f"| {rule} | {', '.join(f'{a:.3f}' for a in over)} | {', '.join(f'{a:.3f}' for a in under)} |")
         print(lines[-1], flush=True)
@@ -118,7 +123,7 @@ def main() -> None:
         "| rule | per seed | mean |",
         "|---|---|---|",
     ]
-    for rule in ("fixed 0.5", "calibration", "bandit"):
+    for rule in ("fixed 0.5", "calibration", "calibration, first version", "bandit"):
         scores = [learning(rule, seed, args.steps) for seed in range(args.seeds)]
         lines.append(f"| {rule} | {', '.join(f'{s:.0f}' for s in scores)} | {np.mean(scores):.0f} |")
         print(lines[-1], flush=True)

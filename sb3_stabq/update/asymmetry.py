@@ -11,9 +11,18 @@ Estimates for Deep Reinforcement Learning"). Every :data:`UPDATE_EVERY` environm
    a tail weighted by ``gamma^horizon <= 0.05`` (an episode shorter than ``2 * horizon`` counts its first half).
 2. :func:`relative_q_bias` compares them with the critic at those steps, the ensemble minimum (as in the TD target):
    ``b = mean(Q(s_t, a_t) - G_t) / mean|G_t|``.
-3. :func:`asymmetry_step` moves alpha in logit space: ``logit(alpha) += LEARNING_RATE * clip(b, -1, 1)``. An
-   over-estimating critic (b > 0) raises alpha, which penalizes positive TD errors more (thesis 3.4); an
-   under-estimating one lowers it. Alpha stays in ``[ALPHA_MIN, ALPHA_MAX]``.
+3. :func:`asymmetry_step` moves alpha in logit space, leaking back towards the initial alpha ``alpha_0``:
+   ``logit(alpha) = logit(alpha_0) + (1 - LEAK) * (logit(alpha) - logit(alpha_0)) + LEARNING_RATE * clip(b, -1, 1)``.
+   An over-estimating critic (b > 0) raises alpha, which penalizes positive TD errors more (thesis 3.4); an
+   under-estimating one lowers it. A bias that persists holds alpha at most ``LEARNING_RATE / LEAK`` (one unit)
+   from ``logit(alpha_0)``: 0.27 to 0.73 from 0.5; when it goes away, so does the excursion, by a factor ``1 - LEAK``
+   per adjustment. Alpha stays in ``[ALPHA_MIN, ALPHA_MAX]``.
+
+The leak is the second version of the rule (issue 36). The first integrated the bias without it:
+``benchmarks/results/auto_asymmetry_diagnosis/`` measured, on BipedalWalker-v3, a bias near 1 (the critic's
+``Q ~ 0`` against returns that its falls dominate) for 30 adjustments, which drove alpha to 0.95, and 29 maximal
+steps back. The same measurement ruled out two other causes: b on noise-free rollouts of the actor was as high, and
+b without the warm-up's random rows was within 0.05 of b with them.
 
 The returns are those of the behaviour policy, exploration noise included, while Q values the noiseless policy
 after the first action: the rule leans towards pessimism by what the noise costs.
@@ -38,7 +47,8 @@ UPDATE_EVERY = 1000  # environment steps between two adjustments
 WARMUP_STEPS = 2000  # the first adjustment comes this many steps after learning_starts (the critic has learned a bit)
 WINDOW = 5000  # newest replay-buffer rows (per environment) the returns are computed from
 MAX_POINTS = 1024  # steps evaluated by the critic per adjustment (evenly spaced over the eligible ones)
-LEARNING_RATE = 0.1  # logit(alpha) moves by at most this much per adjustment
+LEARNING_RATE = 0.1  # logit(alpha) moves by at most this much per adjustment, before the leak
+LEAK = 0.1  # the fraction of alpha's excursion from its initial value (in logit space) forgotten per adjustment
 TAIL_WEIGHT = 0.05  # a truncated episode's steps count if gamma^(steps left) <= this
 ALPHA_MIN, ALPHA_MAX = 0.02, 0.98
 
@@ -123,10 +133,15 @@ def relative_q_bias(q_values: th.Tensor, returns: th.Tensor) -> float:
     return float((q_values - returns).mean() / returns.abs().mean().clamp_min(1e-6))
 
 
-def asymmetry_step(alpha: float, bias: float) -> float:
-    """Step 3: ``logit(alpha) += LEARNING_RATE * clip(bias, -1, 1)``, kept in ``[ALPHA_MIN, ALPHA_MAX]``."""
-    logit = math.log(alpha / (1.0 - alpha)) + LEARNING_RATE * max(-1.0, min(1.0, bias))
-    return min(ALPHA_MAX, max(ALPHA_MIN, 1.0 / (1.0 + math.exp(-logit))))
+def _logit(alpha: float) -> float:
+    return math.log(alpha / (1.0 - alpha))
+
+
+def asymmetry_step(alpha: float, bias: float, initial: float = 0.5, leak: float = LEAK) -> float:
+    """Step 3: ``logit(alpha) = logit(initial) + (1 - leak) * (logit(alpha) - logit(initial)) + LEARNING_RATE *
+    clip(bias, -1, 1)``, kept in ``[ALPHA_MIN, ALPHA_MAX]`` (``leak=0``: the rule's first version)."""
+    excursion = (1.0 - leak) * (_logit(alpha) - _logit(initial)) + LEARNING_RATE * max(-1.0, min(1.0, bias))
+    return min(ALPHA_MAX, max(ALPHA_MIN, 1.0 / (1.0 + math.exp(-(_logit(initial) + excursion)))))
 
 
 def _take(array: np.ndarray | dict[str, np.ndarray], rows: np.ndarray, envs: np.ndarray) -> Any:
@@ -144,12 +159,16 @@ class AsymmetryCalibrator:
     critic's values into alpha's next value.
 
     :param gamma: the algorithm's discount
+    :param initial: the initial alpha, which the excursions leak back to
     :param since_step: leave out the rows of the steps before this one (``learning_starts``: the warm-up's random
         actions)
+    :param leak: of alpha's excursion per adjustment (0: the rule's first version)
     """
 
     gamma: float
+    initial: float = 0.5
     since_step: int = 0
+    leak: float = LEAK
 
     def points(
         self,
@@ -200,4 +219,4 @@ class AsymmetryCalibrator:
     def next_alpha(self, alpha: float, q_values: th.Tensor, returns: th.Tensor) -> tuple[float, float]:
         """Steps 2 and 3: alpha's next value from the critic's values at the points, and the relative bias ``b``."""
         bias = relative_q_bias(q_values, returns)
-        return asymmetry_step(alpha, bias), bias
+        return asymmetry_step(alpha, bias, self.initial, self.leak), bias

@@ -186,7 +186,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         # alpha as the update reads it, fixed or "auto" (``asymmetry`` stays the user's value): an input of the
         # compiled update, so that changing it does not recompile
         self.asymmetry_tensor = th.tensor(initial_asymmetry, device=self.device)
-        self._calibrator = auto_asymmetry.AsymmetryCalibrator(self.gamma) if self._auto_asymmetry else None
+        self._calibrator = auto_asymmetry.AsymmetryCalibrator(self.gamma, initial_asymmetry) if self._auto_asymmetry else None
 
     def _reset_update_state(self) -> None:
         """Forget the optimizer-state views and the compiled step (after loading, which replaces the state)."""
