@@ -1,4 +1,8 @@
-"""Learning checks: each trains an agent on Pendulum-v1 and asserts the evaluated return (minutes each)."""
+"""Learning checks: each trains an agent on Pendulum-v1 and asserts the evaluated return (minutes each).
+
+They train with the compiled update (``compile_update=True``), about twice as fast as the eager one at this budget;
+it runs the same update functions, and ``tests/test_compiled_update.py`` checks it against the eager update step by
+step. ``compile_update="auto"`` (the default) would run these 8k-step ``learn()`` calls eagerly."""
 
 import pytest
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -25,7 +29,7 @@ IMPROVED_ON_RANDOM = -800.0
 )
 def test_learns_pendulum(algo, kwargs):
     kwargs = {"policy": "MlpPolicy", **kwargs}
-    model = algo(env="Pendulum-v1", learning_starts=1_000, seed=0, **kwargs)
+    model = algo(env="Pendulum-v1", learning_starts=1_000, seed=0, compile_update=True, **kwargs)
     model.learn(PENDULUM_STEPS)
     mean_return, _ = evaluate_policy(model, model.get_env(), n_eval_episodes=10)
     print(f"{algo.__name__} {kwargs}: mean return {mean_return:.1f} after {PENDULUM_STEPS} steps")

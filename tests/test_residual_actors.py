@@ -65,8 +65,13 @@ def test_unknown_actor_arch_is_rejected():
 @pytest.mark.learning
 def test_td2gn_with_a_residual_actor_learns_pendulum():
     env = gym.make("Pendulum-v1")
-    model = TD2GN(
-        "MlpPolicy", env, learning_starts=1000, seed=0, policy_kwargs={**SMALL_BLOCKS, "residual_widths": (256, 128)}
+    model = TD2GN(  # compiled, as the learning checks of tests/test_learning.py
+        "MlpPolicy",
+        env,
+        learning_starts=1000,
+        seed=0,
+        compile_update=True,
+        policy_kwargs={**SMALL_BLOCKS, "residual_widths": (256, 128)},
     )
     model.learn(7000)
     mean_return, _ = evaluate_policy(model, env, n_eval_episodes=5)
