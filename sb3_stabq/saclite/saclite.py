@@ -27,6 +27,7 @@ from sb3_stabq.saclite.policies import (
 from sb3_stabq.update.compile import CompileUpdate
 from sb3_stabq.update.losses import entropy_coef_loss, max_entropy_actor_loss
 from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
+from sb3_stabq.update.precision import Precision
 
 
 class SACLite(EnsembleCriticAlgorithm):
@@ -61,6 +62,8 @@ class SACLite(EnsembleCriticAlgorithm):
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
     :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
         ``learn()`` call of at least 20k training steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
+    :param precision: ``"fp32"`` (default), ``"bf16"`` (the update's matrix products in bfloat16, weights and
+        Adam's state in float32) or ``"auto"`` (bf16 where the hardware has it; ``sb3_stabq.update.precision``)
     :param stats_window_size: episodes averaged for rollout logging
     :param tensorboard_log: tensorboard log folder
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``n_critics``, ``critic_norm``,
@@ -109,6 +112,7 @@ class SACLite(EnsembleCriticAlgorithm):
         asymmetry: float | str = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
         compile_update: CompileUpdate = "auto",
+        precision: Precision = "fp32",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -142,6 +146,7 @@ class SACLite(EnsembleCriticAlgorithm):
             asymmetry=asymmetry,
             on_non_finite=on_non_finite,
             compile_update=compile_update,
+            precision=precision,
         )
         self.ent_coef = ent_coef
         self.target_entropy = target_entropy

@@ -15,6 +15,7 @@ from sb3_stabq.td2gn.policies import CnnPolicy, DeterministicActor, MlpPolicy, M
 from sb3_stabq.update.compile import CompileUpdate
 from sb3_stabq.update.losses import actor_q_loss
 from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
+from sb3_stabq.update.precision import Precision
 
 
 def clipped_noise_action(mu: th.Tensor, noise_std: float, noise_clip: float) -> th.Tensor:
@@ -66,6 +67,8 @@ class TD2GN(EnsembleCriticAlgorithm):
     :param on_non_finite: ``"raise"`` or ``"skip"`` an update whose loss is NaN/inf
     :param compile_update: ``"auto"`` compiles the update (``torch.compile``; CUDA graphs on a GPU) for a
         ``learn()`` call of at least 20k training steps, ``True``/``False`` always/never, ``"cuda-graphs"`` on CUDA
+    :param precision: ``"fp32"`` (default), ``"bf16"`` (the update's matrix products in bfloat16, weights and
+        Adam's state in float32) or ``"auto"`` (bf16 where the hardware has it; ``sb3_stabq.update.precision``)
     :param stats_window_size: episodes averaged for rollout logging
     :param tensorboard_log: tensorboard log folder
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``n_critics``, ``critic_norm``,
@@ -108,6 +111,7 @@ class TD2GN(EnsembleCriticAlgorithm):
         asymmetry: float | str = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
         compile_update: CompileUpdate = "auto",
+        precision: Precision = "fp32",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -141,6 +145,7 @@ class TD2GN(EnsembleCriticAlgorithm):
             asymmetry=asymmetry,
             on_non_finite=on_non_finite,
             compile_update=compile_update,
+            precision=precision,
         )
         self.exploration_noise = exploration_noise
         self.target_policy_noise = target_policy_noise

@@ -46,6 +46,7 @@ from sb3_stabq.update.compile import (
 )
 from sb3_stabq.update.losses import ensemble_critic_loss, ensemble_min_td_target
 from sb3_stabq.update.optim import TensorState, adam_state, adam_step, hyperparameters, supports_tensor_step
+from sb3_stabq.update.precision import Precision, autocast, uses_bf16
 
 SelfEnsembleCriticAlgorithm = TypeVar("SelfEnsembleCriticAlgorithm", bound="EnsembleCriticAlgorithm")
 NonFinitePolicy = Literal["raise", "skip"]
@@ -114,6 +115,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         ``learn()`` call of at least 20k training steps (a CUDA model is also captured in a CUDA graph) and runs
         it eagerly otherwise; ``True`` always compiles, ``False`` never, ``"cuda-graphs"`` compiles and captures
         (CUDA only). Both paths compute the same update.
+    :param precision: ``"fp32"`` (default), ``"bf16"`` (the update's matrix products in bfloat16, the weights and
+        Adam's state in float32) or ``"auto"`` (bf16 where the hardware has it); see ``sb3_stabq.update.precision``
     :param kwargs: the arguments of SB3's ``OffPolicyAlgorithm``
     """
 
@@ -134,6 +137,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         asymmetry: float | str = 0.5,
         on_non_finite: NonFinitePolicy = "raise",
         compile_update: CompileUpdate = "auto",
+        precision: Precision = "fp32",
         **kwargs: Any,
     ) -> None:
         kwargs.update(sde_support=False, supported_action_spaces=(spaces.Box,), support_multi_env=True)
@@ -141,6 +145,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         self.asymmetry = asymmetry
         self.on_non_finite = on_non_finite
         self.compile_update = compile_update
+        self.precision = precision
         self.skipped_updates = 0
         self._next_asymmetry_update = 0  # asymmetry="auto": the step of the next adjustment (0: not yet scheduled)
         self._q_bias = float("nan")
@@ -160,6 +165,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         if self.on_non_finite not in ("raise", "skip"):
             raise ValueError(f"on_non_finite={self.on_non_finite!r}: use 'raise' (stop training) or 'skip' (skip the update).")
         check_compile_update(self.compile_update, self.device)
+        self._bf16 = uses_bf16(self.precision, self.device)
         self.algorithm_name = self._algorithm_family()  # saved, so that load() can name the class a file needs
         # The policy gets the algorithm's own settings on top of the user's policy_kwargs, which stay as given
         # (SB3's load(path, policy_kwargs=...) compares them with the saved ones).
@@ -265,13 +271,15 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             try:
-                outputs = step(data, self._lr_tensor)
+                with autocast(self.device, self._bf16):
+                    outputs = step(data, self._lr_tensor)
             except Exception as error:
                 if not (self._use_compiled and is_compile_error(error)):
                     raise
                 # Raised while compiling the one graph, before it ran: nothing was updated; the eager step is exact.
                 step = self._give_up_compiling(error)
-                outputs = step(data, self._lr_tensor)
+                with autocast(self.device, self._bf16):
+                    outputs = step(data, self._lr_tensor)
             for key, value in outputs.items():
                 stats[key].append(value)
         self._record_train_stats(stats, gradient_steps)
@@ -489,6 +497,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             "_use_compiled",
             "_auto_asymmetry",
             "_calibrator",
+            "_bf16",
             "asymmetry_tensor",  # saved as a torch variable
         ]
 
