@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 OURS = ("td2gn", "aql", "saclite", "saclite-cnf", "saclite-vql")
-# A contender "<ours>-eager" is ours with compile_update=False (the path of short runs).
+# A contender "<ours>-eager" is ours with compile_update=False (the path of short runs); "<ours>-bf16" is ours with
+# precision="bf16" (the update's matrix products in bfloat16).
 SB3 = ("sb3-td3", "sb3-sac")
 SBX = ("sbx-td3", "sbx-sac")
 SACLITE_POLICIES = {"saclite": "MlpPolicy", "saclite-cnf": "CNFPolicy", "saclite-vql": "VQLPolicy"}
@@ -50,7 +51,8 @@ def make_model(
     policy_kwargs: dict[str, Any] | None = None,
 ) -> Any:
     """
-    The contender ``name`` (one of ``OURS``, ``SB3``, ``SBX``, or ``<ours>-eager``) on a fresh ``env_id``.
+    The contender ``name`` (one of ``OURS``, ``SB3``, ``SBX``, ``<ours>-eager`` or ``<ours>-bf16``) on a fresh
+    ``env_id``.
 
     :param compile_update: our algorithms' ``compile_update`` (``-eager`` contenders: ``False``)
     :param policy_kwargs: extra policy arguments of our algorithms (e.g. ``critic_arch="residual"``)
@@ -74,9 +76,12 @@ def make_model(
         return sb3.SAC("MlpPolicy", env, policy_kwargs=arch, **common)
     import sb3_stabq
 
+    precision = "fp32"
     if name.endswith("-eager"):
         name, compile_update = name.removesuffix("-eager"), False
-    ours = {**common, "compile_update": compile_update, "policy_kwargs": policy_kwargs}
+    if name.endswith("-bf16"):
+        name, precision = name.removesuffix("-bf16"), "bf16"
+    ours = {**common, "compile_update": compile_update, "policy_kwargs": policy_kwargs, "precision": precision}
     if name == "aql":
         return sb3_stabq.AQL("MlpPolicy", env, asymmetry=0.6, **ours)
     if name == "td2gn":

@@ -32,7 +32,7 @@ from typing import Any
 from contenders import ONE_THREAD, SB3, SBX, machine, make_model, write_report
 
 ENV_ID = "HalfCheetah-v4"
-OURS = ("td2gn", "td2gn-eager", "aql", "saclite")
+OURS = ("td2gn", "td2gn-eager", "td2gn-bf16", "aql", "saclite")
 # (ours, theirs, target ratio or None)
 TARGETS = [
     ("td2gn", "sbx-td3", 1.0),
@@ -41,6 +41,8 @@ TARGETS = [
     ("aql", "sb3-td3", 1.3),
     ("saclite", "sb3-sac", 1.0),
     ("td2gn-eager", "sb3-td3", None),
+    ("td2gn-bf16", "sbx-td3", 1.0),
+    ("td2gn-bf16", "td2gn", None),
 ]
 # Update-only configurations: name -> (env id, policy kwargs)
 UPDATE_CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -95,24 +97,11 @@ def measure_compile(name: str) -> dict[str, float]:
     return {"first_step_seconds": first, "later_step_seconds": time.perf_counter() - start}
 
 
-def _bf16(step: Any) -> Any:
-    import torch
-
-    def step_under_autocast(*args: Any) -> Any:
-        with torch.autocast("cpu", dtype=torch.bfloat16):
-            return step(*args)
-
-    return step_under_autocast
-
-
 def measure_update(config: str, mode: str, updates: int) -> dict[str, float]:
     """Milliseconds of one TD2GN gradient step (``train`` without the environment) and its fp32 FLOP bound."""
-    from sb3_stabq.update.compile import compile_gradient_step
-
     env_id, policy_kwargs = UPDATE_CONFIGS[config]
-    model = _warm_model("td2gn", env_id, policy_kwargs, compile_update=mode != "eager")
-    if mode == "compiled-bf16":
-        model._compiled_step = compile_gradient_step(_bf16(model._gradient_step), cuda_graphs=False, cpp_wrapper=True)
+    name = "td2gn-bf16" if mode == "compiled-bf16" else "td2gn"
+    model = _warm_model(name, env_id, policy_kwargs, compile_update=mode != "eager")
     model.train(gradient_steps=3, batch_size=256)  # compile / warm up
     start = time.perf_counter()
     model.train(gradient_steps=updates, batch_size=256)
@@ -234,12 +223,12 @@ def update_section(updates: int) -> list[str]:
     lines = [
         "One TD2GN gradient step (`model.train(gradient_steps=N)`, replay sampling included, no environment), one"
         " thread. Bound: the fp32 matmul FLOPs of the step (counted from the model's layers, see `update_flops`) at"
-        " the bmm rate measured on the critic's largest layer shape. bf16: the compiled step under"
-        " `torch.autocast('cpu', dtype=torch.bfloat16)` (a measurement only, not offered, see below).",
+        " the bmm rate measured on the critic's largest layer shape. bf16: the compiled step with"
+        ' `precision="bf16"` (bfloat16 autocast; target: the residual critic at least 2x its fp32 speed).',
         "",
         "| configuration | GFLOP / step | bmm rate GFLOP/s | bound ms | eager ms | compiled ms | compiled bf16 ms |"
-        " achieved / bound (compiled fp32) | compiled speed-up |",
-        "|---|---|---|---|---|---|---|---|---|",
+        " achieved / bound (compiled fp32) | compiled speed-up | bf16 speed-up |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for config, (_, policy_kwargs) in UPDATE_CONFIGS.items():
         n = max(3, updates // 20) if policy_kwargs else updates
@@ -249,7 +238,7 @@ def update_section(updates: int) -> list[str]:
         eager, compiled, bf16 = (out[mode]["ms"] for mode in UPDATE_MODES)
         lines.append(
             f"| {config} | {flops / 1e9:.2f} | {rate / 1e9:.0f} | {bound:.2f} | {eager:.2f} | {compiled:.2f} | {bf16:.2f} |"
-            f" {bound / compiled:.2f} | {eager / compiled:.2f}x |"
+            f" {bound / compiled:.2f} | {eager / compiled:.2f}x | {compiled / bf16:.2f}x |"
         )
         print(f"update {config}: {lines[-1]}", file=sys.stderr)
     return lines
