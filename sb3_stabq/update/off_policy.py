@@ -267,21 +267,20 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         self._lr_tensor.fill_(optimizers[0].param_groups[0]["lr"])
         step = self._gradient_step_function()
         stats: dict[str, list[th.Tensor]] = defaultdict(list)
-        for _ in range(gradient_steps):
-            self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            try:
-                with autocast(self.device, self._bf16):
+        with autocast(self.device, self._bf16):
+            for _ in range(gradient_steps):
+                self._n_updates += 1
+                data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+                try:
                     outputs = step(data, self._lr_tensor)
-            except Exception as error:
-                if not (self._use_compiled and is_compile_error(error)):
-                    raise
-                # Raised while compiling the one graph, before it ran: nothing was updated; the eager step is exact.
-                step = self._give_up_compiling(error)
-                with autocast(self.device, self._bf16):
+                except Exception as error:
+                    if not (self._use_compiled and is_compile_error(error)):
+                        raise
+                    # Raised while compiling the one graph, before it ran: nothing was updated; the eager step is exact.
+                    step = self._give_up_compiling(error)
                     outputs = step(data, self._lr_tensor)
-            for key, value in outputs.items():
-                stats[key].append(value)
+                for key, value in outputs.items():
+                    stats[key].append(value)
         self._record_train_stats(stats, gradient_steps)
 
     @classmethod
