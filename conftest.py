@@ -20,7 +20,8 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.path.suffix == ".ipynb":  # nbmake runs each notebook in a kernel process of its own
             item.add_marker("integration")
-    # Longest first (the learning checks take minutes, the integration tests tens of seconds): `--dist load` deals the
-    # first tests out in turn and then gives each worker the next one as it frees, so the two workers end together.
-    # (`--dist worksteal` gave one worker a contiguous first half, all seven learning checks: 1453 of 1587 s.)
+    # Longest first (the learning checks take minutes, the integration tests tens of seconds, the rest seconds), and
+    # `--maxschedchunk=1` (pyproject.toml) hands a worker one more test whenever it is down to one: the two workers
+    # end together. (xdist's default first hands each worker a contiguous quarter of the list, which gave one worker
+    # every learning check and integration test: 1926 of the 2266 core-seconds.)
     items.sort(key=lambda item: [item.get_closest_marker(tier) is None for tier in TIERS])

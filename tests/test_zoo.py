@@ -1,4 +1,6 @@
-"""The RL Zoo integration, through the real ``rl_zoo3`` command line in subprocesses."""
+"""The RL Zoo integration, through the real ``rl_zoo3`` command line: in this process where the test is about
+what a run does (``in_process.run_main``), in processes where it is about them (several workers on one study,
+the start-up hook of a fresh interpreter)."""
 
 from __future__ import annotations
 
@@ -10,15 +12,19 @@ from pathlib import Path
 import optuna
 import pytest
 import yaml
+from in_process import run_main
 from postgres import postgres_server, server_binaries
+from rl_zoo3.cli import main as rl_zoo3_main
+
+from sb3_stabq.zoo.__main__ import main as sb3_stabq_zoo_main
 
 BIN = Path(sys.executable).parent
 RL_ZOO3 = str(BIN / "rl_zoo3")
 QUIET = {**os.environ, "PYTHONWARNINGS": "ignore", "OMP_NUM_THREADS": "1"}
 
 
-def zoo(*args: str, cwd: Path, timeout: int = 300) -> str:
-    result = subprocess.run([RL_ZOO3, *args], cwd=cwd, env=QUIET, capture_output=True, text=True, timeout=timeout)
+def zoo(*args: str, cwd: Path) -> str:
+    result = run_main(rl_zoo3_main, ["rl_zoo3", *args], cwd=cwd)
     assert result.returncode == 0, f"rl_zoo3 {' '.join(args)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
     return result.stdout + result.stderr
 
@@ -90,12 +96,11 @@ def test_humanoid_v4_entry_is_found(tmp_path):
     assert "net_arch=[256, 256]" in config["policy_kwargs"] and "critic_norm='group'" in config["policy_kwargs"]
 
 
-def optimize(algo: str, storage: str, study: str, cwd: Path, n_trials: int = 2) -> subprocess.Popen:
-    args = ["train", "--algo", algo, "--env", "Pendulum-v1", "-n", "300", "-params", "learning_starts:100",
+def optimize_args(algo: str, storage: str, study: str, n_trials: int = 2) -> list[str]:
+    return ["train", "--algo", algo, "--env", "Pendulum-v1", "-n", "300", "-params", "learning_starts:100",
             "-optimize", "--n-trials", str(n_trials), "--n-jobs", "1", "--sampler", "random", "--pruner", "none",
             "--eval-episodes", "1", "--n-evaluations", "1", "--storage", storage, "--study-name", study,
             "--log-folder", "logs"]  # fmt: skip
-    return subprocess.Popen([RL_ZOO3, *args], cwd=cwd, env=QUIET, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def run_workers(storage: str, study: str, cwd: Path, workers: int) -> None:
@@ -104,7 +109,11 @@ def run_workers(storage: str, study: str, cwd: Path, workers: int) -> None:
     from sb3_stabq.zoo.study import zoo_storage
 
     optuna.create_study(storage=zoo_storage(storage), study_name=study, direction="maximize")
-    processes = [optimize("aql", storage, study, cwd) for _ in range(workers)]
+    command = [RL_ZOO3, *optimize_args("aql", storage, study)]
+    processes = [
+        subprocess.Popen(command, cwd=cwd, env=QUIET, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for _ in range(workers)
+    ]
     for process in processes:
         out, _ = process.communicate(timeout=600)
         assert process.returncode == 0, out[-3000:]
@@ -120,7 +129,7 @@ def completed_trials(storage, study: str) -> list[optuna.trial.FrozenTrial]:
 @pytest.mark.integration
 def test_optimize_aql_records_the_asymmetry_and_exports_a_yaml_entry(tmp_path):
     storage = f"sqlite:///{tmp_path / 'aql.db'}"
-    run_workers(storage, "aql-pendulum", tmp_path, workers=1)
+    zoo(*optimize_args("aql", storage, "aql-pendulum"), cwd=tmp_path)  # one worker: in this process
     trials = completed_trials(storage, "aql-pendulum")
     assert len(trials) == 2
     assert all(0.05 <= trial.params["asymmetry"] <= 0.99 for trial in trials)
@@ -220,8 +229,8 @@ def test_zoo_start_up_is_quiet_and_registers_the_optional_environments():
 
 def failing_train(algo: str, env: str, cwd: Path, *more: str) -> str:
     """``rl_zoo3 train`` that must fail; its standard error."""
-    command = [RL_ZOO3, "train", "--algo", algo, "--env", env, "-n", "10", "--log-folder", "logs", *more]
-    result = subprocess.run(command, cwd=cwd, env=QUIET, capture_output=True, text=True, timeout=120)
+    command = ["rl_zoo3", "train", "--algo", algo, "--env", env, "-n", "10", "--log-folder", "logs", *more]
+    result = run_main(rl_zoo3_main, command, cwd=cwd)
     assert result.returncode != 0
     return result.stderr
 
@@ -245,15 +254,15 @@ def test_a_yaml_without_the_env_or_a_default_says_how_to_add_one(tmp_path):
 def test_an_environment_without_an_entry_trains_from_the_default_entry(algo, tmp_path):
     """MountainCarContinuous-v0 has no entry in our YAML files: the zoo uses their `default` (the thesis' one
     configuration); a Discrete action space is still refused."""
-    train = [sys.executable, "-m", "sb3_stabq.zoo", "train", "--algo", algo, "-n", "300", "-f", str(tmp_path)]
-    finished = subprocess.run(
+    train = ["sb3_stabq.zoo", "train", "--algo", algo, "-n", "300", "-f", str(tmp_path)]
+    finished = run_main(
+        sb3_stabq_zoo_main,
         [*train, "--env", "MountainCarContinuous-v0", "-params", "learning_starts:100", "--eval-freq", "-1"],
-        capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
+    )
     assert finished.returncode == 0, finished.stderr[-2000:]
     assert "Using 'default' hyperparameters" in finished.stdout
     assert (tmp_path / algo / "MountainCarContinuous-v0_1" / "MountainCarContinuous-v0.zip").exists()
-    refused = subprocess.run([*train, "--env", "CartPole-v1"], capture_output=True, text=True, timeout=600)
+    refused = run_main(sb3_stabq_zoo_main, [*train, "--env", "CartPole-v1"])
     assert refused.returncode != 0 and "Box" in refused.stderr
 
 

@@ -7,7 +7,7 @@ from rl_zoo3.utils import get_callback_list
 
 from .common import SMALL, TRAIN, _assert_eq, call
 
-# sb3_stabq: the RL Zoo's own tests, run as zoo processes: the integration tier
+# sb3_stabq: the RL Zoo's own tests, end-to-end zoo runs (in this process; see common.py): the integration tier
 pytestmark = pytest.mark.integration
 
 

@@ -12,7 +12,7 @@ from optuna.trial import TrialState
 
 from .common import ENV, TRAIN, _assert_eq, call
 
-# sb3_stabq: the RL Zoo's own tests, run as zoo processes: the integration tier
+# sb3_stabq: the RL Zoo's own tests, end-to-end zoo runs (in this process; see common.py): the integration tier
 pytestmark = pytest.mark.integration
 
 N_STEPS = 100

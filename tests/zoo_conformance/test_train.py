@@ -10,7 +10,7 @@ import pytest
 
 from .common import SMALL, TRAIN, _assert_eq, call
 
-# sb3_stabq: the RL Zoo's own tests, run as zoo processes: the integration tier
+# sb3_stabq: the RL Zoo's own tests, end-to-end zoo runs (in this process; see common.py): the integration tier
 pytestmark = pytest.mark.integration
 
 AQL_YAML = Path(__file__).parents[2] / "hyperparams" / "aql.yml"  # sb3_stabq: ours, by absolute path
