@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from in_process import run_main
+from rl_zoo3.cli import main as rl_zoo3_main
 from scipy import stats
 
 from sb3_stabq.bench.aggregate import (
@@ -24,6 +26,7 @@ from sb3_stabq.bench.aggregate import (
 )
 from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, has_checkpoint
 from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
+from sb3_stabq.cli import main as cli_main
 from sb3_stabq.infra.resume import RESUMABLE_EXIT
 
 VALID = {
@@ -272,7 +275,13 @@ def test_report_of_an_empty_folder_says_so(tmp_path):
 
 
 def bench(*args, cwd):
+    """``sb3-stabq bench`` as a process: its runs train in zoo processes of their own."""
     return subprocess.run([sys.executable, "-m", "sb3_stabq.cli", "bench", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def bench_here(*args, cwd):
+    """``sb3-stabq bench`` in this process, for the calls that train nothing (a dry run, a refusal)."""
+    return run_main(cli_main, ["sb3-stabq", "bench", *args], cwd=cwd)
 
 
 @pytest.mark.integration
@@ -292,18 +301,20 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
         assert np.load(run.directory(results) / "q_overestimation.npz")["timesteps"].tolist() == [150, 300]
     assert "| Pendulum-v1 |" in (results / "summary.md").read_text()
     # The zoo's own plots read the runs through zoo/LABEL (one folder per label, every seed inside).
-    zoo_plots = subprocess.run(
+    zoo_plots = run_main(
+        rl_zoo3_main,
         ["rl_zoo3", "all_plots", "-a", "td2gn", "td3", "-e", "Pendulum-v1", "-f", "zoo/TD2GN", "zoo/TD3",
-         "-l", "TD2GN", "TD3", "--no-display", "-o", "scores"], cwd=results, capture_output=True, text=True,
+         "-l", "TD2GN", "TD3", "--no-display", "-o", "scores"], cwd=results,
     )  # fmt: skip
     assert zoo_plots.returncode == 0, zoo_plots.stderr
     scores = pickle.loads((results / "scores.pkl").read_bytes())
     assert sorted(scores["Pendulum-v1"]) == ["TD2GN-TD2GN", "TD3-TD3"]
     assert len(scores["Pendulum-v1"]["TD3-TD3"]["last_evals"]) == 2  # both seeds
     # ... and the zoo's enjoy replays a run's final model through the same links (--exp-id N: seed N, N >= 1)
-    enjoy = subprocess.run(
+    enjoy = run_main(
+        rl_zoo3_main,
         ["rl_zoo3", "enjoy", "--algo", "td2gn", "--env", "Pendulum-v1", "-f", "zoo/TD2GN", "--exp-id", "1",
-         "-n", "300", "--no-render"], cwd=results, capture_output=True, text=True,
+         "-n", "300", "--no-render"], cwd=results,
     )  # fmt: skip
     assert enjoy.returncode == 0 and "Pendulum-v1_1/Pendulum-v1.zip" in enjoy.stdout, enjoy.stdout + enjoy.stderr
 
@@ -327,12 +338,12 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
 
     # Shards over the shared folder, and a different suite refused rather than mixed in.
     listed = [
-        bench(str(suite_file), "--results", str(results), "--shard", f"{i}/2", "--dry-run", cwd=tmp_path) for i in (1, 2)
+        bench_here(str(suite_file), "--results", str(results), "--shard", f"{i}/2", "--dry-run", cwd=tmp_path) for i in (1, 2)
     ]
     lines = [line for out in listed for line in out.stdout.splitlines() if line.startswith("done  ")]
     assert len(lines) == 4 and len(set(lines)) == 4
     suite_file.write_text(suite_text(seeds=3))
-    refused = bench(str(suite_file), "--results", str(results), cwd=tmp_path)
+    refused = bench_here(str(suite_file), "--results", str(results), cwd=tmp_path)
     assert refused.returncode == 2 and "holds the results of a different suite" in refused.stderr
 
 
@@ -482,7 +493,7 @@ def test_a_run_whose_checkpoints_are_gone_is_refused_and_restarted_only_on_reque
     shutil.rmtree(run_dir / CHECKPOINTS)  # as a clone of the repository finds it
     attempts = (run_dir / ATTEMPTS).read_text()
 
-    refused = bench(str(suite_file), "--results", str(results), cwd=tmp_path)
+    refused = bench_here(str(suite_file), "--results", str(results), cwd=tmp_path)
     assert refused.returncode == 1, refused.stdout + refused.stderr
     assert f"LOST    {run.key}" in refused.stdout and "--restart-lost" in refused.stdout
     lost_step = int(refused.stdout.split("a checkpoint was written at step ")[1].split(",")[0])

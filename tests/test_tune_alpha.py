@@ -12,6 +12,7 @@ import numpy as np
 import optuna
 import pytest
 import scipy.stats
+from in_process import run_main
 from optuna.storages._heartbeat import HeartbeatThread
 from postgres import postgres_server, server_binaries
 
@@ -147,7 +148,7 @@ def test_a_killed_worker_leaves_a_study_that_the_rerun_completes(tmp_path):
     states = [t.state for t in study.get_trials()]
     assert states.count(optuna.trial.TrialState.FAIL) == 1 and optuna.trial.TrialState.RUNNING not in states
     _check_complete_study(storage, "killed", results, seeds=1)
-    finished = subprocess.run(command, capture_output=True, text=True, timeout=120)  # a third call trains nothing
+    finished = run_main(cli_main, ["sb3-stabq", *command[3:]])  # a third call trains nothing: in this process
     assert "every alpha of the grid is finished" in finished.stdout
 
 

@@ -2,9 +2,7 @@
 # LICENSE-rl-baselines3-zoo in this folder).
 # sb3_stabq: the zoo's tests call `python train.py` / `python enjoy.py` from the zoo's repository as processes; ours
 # run the installed zoo's `train()` / `enjoy()` in the test's own process (the same command line, without 5 s of
-# imports per call), with our algorithms registered by the package's start-up hook. Tests that are about processes
-# (several workers on one study) start them: ENV is their environment, one thread each.
-import os
+# imports per call), with our algorithms registered by the package's start-up hook.
 import shlex
 import sys
 
@@ -12,7 +10,6 @@ from in_process import run_main
 from rl_zoo3.enjoy import enjoy
 from rl_zoo3.train import train
 
-ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
 TRAIN = f"{sys.executable} -m rl_zoo3.train"
 ENJOY = f"{sys.executable} -m rl_zoo3.enjoy"
 # sb3_stabq: small networks, an early start of learning and eager updates keep the 100-step runs short

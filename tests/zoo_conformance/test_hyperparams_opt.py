@@ -4,13 +4,12 @@
 # Left out: scripts/parse_study.py (the zoo's repository script, not in the package).
 import glob
 import os
-import subprocess
 
 import optuna
 import pytest
 from optuna.trial import TrialState
 
-from .common import ENV, TRAIN, _assert_eq, call
+from .common import TRAIN, _assert_eq, call
 
 # sb3_stabq: the RL Zoo's own tests, end-to-end zoo runs (in this process; see common.py): the integration tier
 pytestmark = pytest.mark.integration
@@ -102,16 +101,10 @@ def test_multiple_workers(tmp_path):
     )
 
     # Sequencial execution to avoid race conditions
-    workers = []
-    for _ in range(n_workers):
-        worker = subprocess.Popen(
-            cmd.split(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, universal_newlines=True, env=ENV
-        )  # sb3_stabq: with ENV
-        worker.wait()
-        workers.append(worker)
+    # sb3_stabq: each worker runs in this process (call), one after the other, instead of in a process of its own
+    return_codes = [call(cmd) for _ in range(n_workers)]
 
     study = optuna.load_study(study_name=study_name, storage=storage)
     assert len(study.get_trials(states=(TrialState.COMPLETE, TrialState.PRUNED))) == max_trials
 
-    for worker in workers:
-        assert worker.returncode == 0, "STDOUT:\n{}\nSTDERR:\n{}\n".format(*worker.communicate())
+    assert return_codes == [0] * n_workers
