@@ -2,14 +2,17 @@
 
 They train with the compiled update (``compile_update=True``), about twice as fast as the eager one at this budget;
 it runs the same update functions, and ``tests/test_compiled_update.py`` checks it against the eager update step by
-step. ``compile_update="auto"`` (the default) would run these 8k-step ``learn()`` calls eagerly."""
+step. ``compile_update="auto"`` (the default) would run these 5k-step ``learn()`` calls eagerly."""
 
 import pytest
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_stabq import AQL, TD2GN, SACLite
 
-PENDULUM_STEPS = 8_000  # the issues ask for "about 15k steps"; seed 0 of every configuration passes at 8k
+# 4000 updates after the 1000 random steps. Seed 0, compiled, at 5k steps (commit 2fc854e): td2gn -134.7,
+# td2gn-no-target-network -135.7, aql-0.6 -134.5, saclite -135.8, saclite-cnf -135.7, saclite-vql -138.2; at 8k
+# they were -166 to -198, and 5k costs 4/7 of the updates.
+PENDULUM_STEPS = 5_000
 PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
 IMPROVED_ON_RANDOM = -800.0
 

@@ -73,6 +73,6 @@ def test_td2gn_with_a_residual_actor_learns_pendulum():
         compile_update=True,
         policy_kwargs={**SMALL_BLOCKS, "residual_widths": (256, 128)},
     )
-    model.learn(7000)
+    model.learn(5000)  # seed 0 at 5k steps: -122.0 (commit 2fc854e)
     mean_return, _ = evaluate_policy(model, env, n_eval_episodes=5)
     assert mean_return > -700  # a random policy scores about -1200
