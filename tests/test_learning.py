@@ -9,9 +9,9 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_stabq import AQL, TD2GN, SACLite
 
-# 4000 updates after the 1000 random steps. Seed 0, compiled, at 5k steps (commit 2fc854e): td2gn -134.7,
-# td2gn-no-target-network -135.7, aql-0.6 -134.5, saclite -135.8, saclite-cnf -135.7, saclite-vql -138.2; at 8k
-# they were -166 to -198, and 5k costs 4/7 of the updates.
+# 4000 updates after the 1000 random steps; `pytest -m learning -rP` prints what each check scored: td2gn -134.7,
+# td2gn-no-target-network -135.7, aql-0.6 -134.5, saclite -135.8, saclite-cnf -135.7, saclite-vql -138.2 (at 8k
+# steps, commit e88839f: -166 to -198). 5k costs 4/7 of 8k's updates.
 PENDULUM_STEPS = 5_000
 PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
 IMPROVED_ON_RANDOM = -800.0
