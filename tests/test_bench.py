@@ -609,3 +609,31 @@ def test_bench_dry_run_takes_its_shard_from_slurm(tmp_path, monkeypatch, capsys)
     lines = capsys.readouterr().out.splitlines()
     assert [line.split()[1] for line in lines] == ["TD2GN/Pendulum-v1/seed", "TD2GN/Pendulum-v1/seed"]
     assert [line.split(":")[0].split()[-1] for line in lines] == ["1", "3"]  # seeds 1 and 3: every 2nd run from the 2nd
+
+
+def _tool(name: str):
+    """A script of benchmarks/tools, imported as a module."""
+    import importlib.util
+
+    path = Path(__file__).parents[1] / "benchmarks" / "tools" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_same_training_reports_every_tensor_that_is_not_bitwise_equal():
+    """benchmarks/tools/same_training.py: equal state dicts give no line; a one-ulp change, a shape and a missing
+    tensor each give one, naming the tensor."""
+    import torch as th
+
+    differences = _tool("same_training").differences
+    a = {"w": th.ones(3), "b": th.zeros(2), "only_a": th.zeros(1)}
+    assert differences(a, {k: v.clone() for k, v in a.items()}) == []
+    b = {"w": th.nextafter(th.ones(3), th.full((3,), 2.0)), "b": th.zeros(3), "only_b": th.zeros(1)}
+    lines = differences(a, b)
+    assert len(lines) == 4
+    assert any(line.startswith("w: largest difference 1.19e-07") for line in lines), lines
+    assert "b: shapes (2,) and (3,)" in lines
+    assert "only_a: only in the first" in lines and "only_b: only in the second" in lines
