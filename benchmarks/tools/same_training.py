@@ -47,7 +47,7 @@ def train(side: str, args: argparse.Namespace, folder: Path) -> dict[str, th.Ten
     commit, _, algo = side.partition(":")
     if not algo:
         raise SystemExit(f"{side!r}: write each side as COMMIT:ALGO, e.g. 54a87e6:td2gn or .:td2gn")
-    environment = dict(os.environ)
+    environment = {**os.environ, "PYTHONSAFEPATH": "1"}  # else `python -m` imports the checkout's sb3_stabq first
     path = package_path(commit)
     if path is not None:
         environment["PYTHONPATH"] = os.pathsep.join(filter(None, [str(path), environment.get("PYTHONPATH")]))

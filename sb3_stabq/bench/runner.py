@@ -80,7 +80,9 @@ class _ZooProcesses:
     def run(self, command: list[str], log: IO[str]) -> tuple[int, int] | None:
         """Run ``command`` to its end (also when stopped): its exit status and peak memory (RSS, KiB); ``None`` if it
         was not started because the runner is stopping."""
-        environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+        # PYTHONSAFEPATH: `python -m` would put the working directory before PYTHONPATH, so a checkout's sb3_stabq/
+        # would shadow the package of CODE= (queue.sh) that the runner itself imports and records
+        environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONSAFEPATH": "1"}
         with self._lock:
             if self._stopping:
                 return None
