@@ -27,6 +27,7 @@ LAYERS = {
     "zoo": 3,
     "bench": 4,
     "cli": 5,
+    "hyperparams": 4,  # the zoo's files; the thesis names' two Python files read the YAML through zoo/
     "__init__": 2,  # sb3_stabq/__init__.py: the algorithms' names, ``from sb3_stabq import TD2GN``
 }
 
@@ -129,7 +130,7 @@ def test_a_checkpoint_of_before_the_split_resumes(tmp_path):
         from make_legacy_checkpoint import CHECKPOINT_FREQ, legacy_model
     finally:
         sys.path.remove(str(DATA))
-    from sb3_stabq import TD2GN
+    from sb3_stabq import TD2GN, TD2GNThesis
     from sb3_stabq.infra.callbacks import QOverestimationCallback
     from sb3_stabq.infra.resume import ResumableTraining
 
@@ -147,7 +148,13 @@ def test_a_checkpoint_of_before_the_split_resumes(tmp_path):
     resume = ResumableTraining(folder, CHECKPOINT_FREQ, keep=1)
     probe = _ActionsAtStart(eval_freq=200)
     # in place of the fixture's callback that stopped it: a checkpoint restores the callbacks of the same list
-    model = legacy_model().learn(600, callback=[resume, probe, _GoOn()])
+    model = legacy_model(TD2GNThesis).learn(600, callback=[resume, probe, _GoOn()])
     assert resume.resumed_from == CHECKPOINT_FREQ
     assert model.num_timesteps == 600 and model.replay_buffer.size() == 600
     assert np.array_equal(probe.first_actions, saved.predict(observations, deterministic=True)[0])
+    # Resumed into a model of today's defaults (other learning rate and tau, a GroupNorm actor): refused, not mixed.
+    other = tmp_path / "other"
+    shutil.copytree(DATA / "legacy_checkpoint", other)
+    refused = r"learning_rate 0\.0003 there, 0\.001 here; tau 0\.005 there, 0\.02 here.*'actor_norm'\] None there"
+    with pytest.raises(ValueError, match=refused):
+        legacy_model().learn(600, callback=[ResumableTraining(other, CHECKPOINT_FREQ, keep=1), _GoOn()])

@@ -7,11 +7,14 @@ step. ``compile_update="auto"`` (the default) would run these 5k-step ``learn()`
 import pytest
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from sb3_stabq import AQL, TD2GN, SACLite
+from sb3_stabq import AQL, TD2GN, SACLite, TD2GNThesis
 
-# 4000 updates after the 1000 random steps; `pytest -m learning -rP` prints what each check scored: td2gn -134.7,
-# td2gn-no-target-network -135.7, aql-0.6 -134.5, saclite -135.8, saclite-cnf -135.7, saclite-vql -138.2 (at 8k
-# steps, commit e88839f: -166 to -198). 5k costs 4/7 of 8k's updates.
+# 4000 updates after the 1000 random steps; `pytest -m learning -rP` prints what each check scored: td2gn -133.5 and
+# aql-0.6 -133.2 (the defaults of recipe_1e5: lr 1e-3, tau 0.02, a GroupNorm actor); with the thesis' configuration
+# (before that change) td2gn -134.7, aql-0.6 -134.5 and the no-target-network variant -135.7. At the new defaults
+# that variant scored -1534.7: a GroupNorm actor without a target network (also -1534.7 at lr 3e-4; -138.3 with
+# actor_norm=None; docs/modules/td2gn.md, Notes), so the check is the thesis' noTN of fig. 3.4; saclite -135.8,
+# saclite-cnf -135.7, saclite-vql -138.2. 5k costs 4/7 of 8k's updates.
 PENDULUM_STEPS = 5_000
 PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
 IMPROVED_ON_RANDOM = -800.0
@@ -22,13 +25,13 @@ IMPROVED_ON_RANDOM = -800.0
     ("algo", "kwargs"),
     [
         (TD2GN, {}),
-        (TD2GN, {"tau": 1.0}),
+        (TD2GNThesis, {"tau": 1.0}),
         (AQL, {"asymmetry": 0.6}),
         (SACLite, {}),
         (SACLite, {"policy": "CNFPolicy"}),
         (SACLite, {"policy": "VQLPolicy"}),
     ],
-    ids=["td2gn", "td2gn-no-target-network", "aql-0.6", "saclite", "saclite-cnf", "saclite-vql"],
+    ids=["td2gn", "td2gn-thesis-no-target-network", "aql-0.6", "saclite", "saclite-cnf", "saclite-vql"],
 )
 def test_learns_pendulum(algo, kwargs):
     kwargs = {"policy": "MlpPolicy", **kwargs}

@@ -17,11 +17,12 @@ SMALL = {"net_arch": [64, 64]}
 LOSS_TOLERANCE, LOSS_ABS_TOLERANCE = 0.02, 0.01
 
 
-def _filled(algo, **kwargs):
+def _filled(algo, policy_kwargs=None, **kwargs):
     """A model whose buffer holds 300 random steps of Pendulum-v1, and one fixed batch of them."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # bf16 emulated on a CPU without it
-        model = algo("MlpPolicy", "Pendulum-v1", learning_starts=300, seed=0, policy_kwargs=SMALL, **kwargs)
+        policy_kwargs = {**SMALL, **(policy_kwargs or {})}
+        model = algo("MlpPolicy", "Pendulum-v1", learning_starts=300, seed=0, policy_kwargs=policy_kwargs, **kwargs)
     model.learn(300)
     return model, model.replay_buffer.sample(128)
 
@@ -58,7 +59,11 @@ def test_the_bf16_update_is_within_tolerance_of_fp32_on_a_fixed_batch(algo, kwar
     bf16_model, bf16 = _one_step(model, data, bf16=True)
     for key in ("critic_loss", "actor_loss"):
         assert bf16[key] == pytest.approx(fp32[key], rel=LOSS_TOLERANCE, abs=LOSS_ABS_TOLERANCE), key
-    # the weights stay float32, and the step moved them the same way
+    # The weights stay float32, and the step moved them the same way. Adam's first step is -lr * sign(gradient),
+    # which turns the rounding of a gradient's smallest entries into whole steps (a GroupNorm actor's first layer:
+    # cosine 0.875 of the steps where the gradients' is 0.999); SGD moves each weight by the gradient itself.
+    model, data = _filled(algo, policy_kwargs={"optimizer_class": th.optim.SGD}, **kwargs)
+    (fp32_model, _), (bf16_model, _) = (_one_step(model, data, bf16=bf16) for bf16 in (False, True))
     before = dict(model.policy.named_parameters())
     for name, weight in bf16_model.policy.named_parameters():
         assert weight.dtype == th.float32

@@ -73,7 +73,7 @@ def test_td2gn_with_a_residual_actor_learns_pendulum():
         compile_update=True,
         policy_kwargs={**SMALL_BLOCKS, "residual_widths": (256, 128)},
     )
-    model.learn(5000)  # `pytest -m learning -rP`: -122.0
+    model.learn(5000)  # `pytest -m learning -rP`: -126.4 (a GroupNorm actor, the default; -122.0 without)
     mean_return, _ = evaluate_policy(model, env, n_eval_episodes=5)
     print(f"TD2GN with a residual actor: mean return {mean_return:.1f} after 5000 steps")
     assert mean_return > -700  # a random policy scores about -1200

@@ -8,7 +8,7 @@ from stable_baselines3.common.envs import BitFlippingEnv
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.noise import NormalActionNoise
 
-from sb3_stabq import AQL, TD2GN, ModelLoadError, NonFiniteLossError
+from sb3_stabq import AQL, TD2GN, AQLThesis, ModelLoadError, NonFiniteLossError, TD2GNThesis
 from sb3_stabq.networks.layers import FeatureGroupNorm
 
 SMALL = dict(learning_starts=50, batch_size=32, buffer_size=2_000, policy_kwargs=dict(net_arch=[32, 32], norm_groups=4))
@@ -20,10 +20,10 @@ def _small(**overrides):
     return kwargs
 
 
-def test_defaults_follow_the_spec():
+def test_defaults_are_the_thesis_configuration_with_the_kept_levers():
     model = TD2GN("MlpPolicy", "Pendulum-v1")
-    assert (model.learning_rate, model.batch_size, model.buffer_size, model.learning_starts) == (3e-4, 256, 1_000_000, 10_000)
-    assert (model.gamma, model.tau, model.gradient_steps, model.train_freq.frequency) == (0.99, 0.005, 1, 1)
+    assert (model.learning_rate, model.batch_size, model.buffer_size, model.learning_starts) == (1e-3, 256, 1_000_000, 10_000)
+    assert (model.gamma, model.tau, model.gradient_steps, model.train_freq.frequency) == (0.99, 0.02, 1, 1)
     assert (model.target_policy_noise, model.target_noise_clip, model.actor_noise, model.asymmetry) == (0.2, 0.3, 0.2, 0.5)
     assert isinstance(model.action_noise, NormalActionNoise)
     assert np.allclose(model.action_noise._sigma, 0.2)
@@ -32,7 +32,48 @@ def test_defaults_follow_the_spec():
     assert [type(m).__name__ for m in hidden] == ["EnsembleLinear", "FeatureGroupNorm", "ReLU"] * 2
     assert [m.out_features for m in hidden if hasattr(m, "out_features")] == [256, 256]
     assert all(m.n_groups == 16 for m in hidden if isinstance(m, FeatureGroupNorm))
-    assert not any(isinstance(m, FeatureGroupNorm) for m in model.actor.modules())
+    actor = [type(m).__name__ for m in model.actor.latent]
+    assert actor == ["Linear", "FeatureGroupNorm", "ReLU"] * 2 and model.policy_defaults == {"actor_norm": "group"}
+    # the thesis' configuration (section 3.2), one name away
+    thesis = TD2GNThesis("MlpPolicy", "Pendulum-v1")
+    assert (thesis.learning_rate, thesis.tau, thesis.actor_noise) == (3e-4, 0.005, 0.2)
+    assert (thesis.policy_kwargs, thesis.policy_defaults) == ({}, {"actor_norm": None})
+    assert not any(isinstance(m, FeatureGroupNorm) for m in thesis.actor.modules())
+    aql_thesis = AQLThesis("MlpPolicy", "Pendulum-v1", asymmetry=0.6)
+    assert (aql_thesis.learning_rate, aql_thesis.tau, aql_thesis.critic.n_critics) == (3e-4, 0.005, 1)
+    aql = AQL("MlpPolicy", "Pendulum-v1", asymmetry=0.6)
+    assert (aql.learning_rate, aql.tau, aql.actor.actor_norm) == (1e-3, 0.02, "group")
+
+
+def test_policy_kwargs_keep_the_default_actor_norm_unless_given():
+    partial = TD2GN("MlpPolicy", "Pendulum-v1", **_small())
+    assert partial.policy_kwargs == SMALL["policy_kwargs"]  # as given, as SB3's load(..., policy_kwargs=) expects
+    assert any(isinstance(m, FeatureGroupNorm) for m in partial.actor.modules())
+    thesis = TD2GNThesis("MlpPolicy", "Pendulum-v1", **_small())
+    assert not any(isinstance(m, FeatureGroupNorm) for m in thesis.actor.modules())
+    plain = TD2GN("MlpPolicy", "Pendulum-v1", **_small(policy_kwargs=dict(actor_norm=None)))
+    assert not any(isinstance(m, FeatureGroupNorm) for m in plain.actor.modules())
+
+
+def test_a_model_saved_before_the_defaults_changed_loads_as_it_was_built(tmp_path):
+    # Such a file has no policy_defaults: its actor had the policy's own default (None), not a GroupNorm.
+    old = TD2GNThesis("MlpPolicy", "Pendulum-v1", **_small())
+    del old.policy_defaults
+    old.save(tmp_path / "old")
+    observations = np.stack([old.observation_space.sample() for _ in range(16)])
+
+    def actions(model):
+        return model.predict(observations, deterministic=True)[0]
+
+    for cls in (TD2GN, TD2GNThesis):
+        loaded = cls.load(tmp_path / "old")
+        assert not any(isinstance(m, FeatureGroupNorm) for m in loaded.actor.modules())
+        assert np.array_equal(actions(loaded), actions(old))
+    new = TD2GN("MlpPolicy", "Pendulum-v1", **_small())
+    new.save(tmp_path / "new")
+    loaded = TD2GNThesis.load(tmp_path / "new")  # one algorithm: either class loads either file
+    assert any(isinstance(m, FeatureGroupNorm) for m in loaded.actor.modules())
+    assert np.array_equal(actions(loaded), actions(new))
 
 
 def test_tau_one_keeps_no_target_network_and_trains():

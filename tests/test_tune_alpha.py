@@ -16,7 +16,14 @@ from in_process import run_main
 from optuna.storages._heartbeat import HeartbeatThread
 from postgres import postgres_server, server_binaries
 
-from sb3_stabq.bench.tune_alpha import TuneAlphaError, alpha_scores, heartbeat_storage, parse_alphas, report_rows
+from sb3_stabq.bench.tune_alpha import (
+    TuneAlphaError,
+    _same_study,
+    alpha_scores,
+    heartbeat_storage,
+    parse_alphas,
+    report_rows,
+)
 from sb3_stabq.cli import main as cli_main
 
 GRID = "0.3,0.6,0.9"
@@ -210,3 +217,21 @@ def test_bad_input_says_what_to_change(arguments, message, tmp_path, capsys):
 def test_parse_alphas_rejects_repeats():
     with pytest.raises(TuneAlphaError, match="repeats"):
         parse_alphas("0.5,0.5")
+
+
+def test_a_study_of_before_the_defaults_changed_is_joined_only_by_the_thesis_name(tmp_path, capsys):
+    storage = f"sqlite:///{tmp_path / 'old.db'}"
+    study = optuna.create_study(study_name="old", storage=storage, direction="maximize")
+    old = {"algo": "aql", "env": "Pendulum-v1", "seeds": 2, "n_timesteps": 200, "sampler": "grid"}  # no zoo entry
+    study.set_user_attr("settings", old)
+    study.set_user_attr("ready", True)
+    argv = ["tune-alpha", "--algo", "aql", "--env", "Pendulum-v1", "--storage", storage, "--study-name", "old",
+            "--seeds", "2", "--sampler", "grid", "--alphas", GRID, "--results", str(tmp_path / "r"), *BUDGET]  # fmt: skip
+    with pytest.raises(SystemExit) as exit_info:
+        cli_main(argv)
+    assert exit_info.value.code == 2
+    assert "--algo aql_thesis" in capsys.readouterr().err
+    assert _same_study(old, {**old, "algo": "aql_thesis", "hyperparams": {"learning_rate": 3e-4}})
+    assert not _same_study(old, {**old, "hyperparams": {"learning_rate": 1e-3}})
+    new = {**old, "hyperparams": {"learning_rate": 1e-3}}
+    assert _same_study(new, dict(new)) and not _same_study(new, {**new, "hyperparams": {"learning_rate": 3e-4}})

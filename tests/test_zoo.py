@@ -16,6 +16,7 @@ from in_process import run_main
 from postgres import postgres_server, server_binaries
 from rl_zoo3.cli import main as rl_zoo3_main
 
+from sb3_stabq import TD2GNThesis
 from sb3_stabq.zoo.__main__ import main as sb3_stabq_zoo_main
 
 BIN = Path(sys.executable).parent
@@ -90,10 +91,22 @@ def test_humanoid_v4_entry_is_found(tmp_path):
     config = dict(yaml.unsafe_load((tmp_path / "logs/td2gn/Humanoid-v4_1/Humanoid-v4/config.yml").read_text()))
     assert config["n_timesteps"] == 1e6 and config["policy"] == "MlpPolicy"
     assert "default" not in out.lower().split("hyperparameters")[0]
-    # The run's saved config shows the thesis' values it trained with (-params overrode two of them).
-    assert (config["learning_rate"], config["gamma"], config["tau"], config["actor_noise"]) == (3e-4, 0.99, 0.005, 0.2)
+    # The run's saved config shows the package's defaults it trained with (-params overrode two of them).
+    assert (config["learning_rate"], config["gamma"], config["tau"], config["actor_noise"]) == (1e-3, 0.99, 0.02, 0.2)
     assert (config["learning_starts"], config["batch_size"]) == (100, 32)
     assert "net_arch=[256, 256]" in config["policy_kwargs"] and "critic_norm='group'" in config["policy_kwargs"]
+    assert "actor_norm='group'" in config["policy_kwargs"]
+
+
+@pytest.mark.integration
+def test_the_thesis_configuration_trains_under_its_own_name(tmp_path):
+    train("td2gn_thesis", "Pendulum-v1", tmp_path, 300)
+    run = tmp_path / "logs" / "td2gn_thesis" / "Pendulum-v1_1"
+    config = dict(yaml.unsafe_load((run / "Pendulum-v1" / "config.yml").read_text()))
+    assert (config["learning_rate"], config["tau"], config["learning_starts"]) == (3e-4, 0.005, 100)
+    assert "actor_norm=None" in config["policy_kwargs"]
+    model = TD2GNThesis.load(run / "Pendulum-v1.zip")
+    assert model.lr_schedule(1.0) == 3e-4 and model.actor.actor_norm is None
 
 
 def optimize_args(algo: str, storage: str, study: str, n_trials: int = 2) -> list[str]:
@@ -199,9 +212,14 @@ def test_hyperparameter_files_cover_the_thesis_environments():
 
     for algo in ("td2gn", "aql", "saclite"):
         entries = yaml.safe_load(hyperparams_file(algo).read_text())
-        thesis = entries.pop("thesis-defaults")  # the anchor every entry merges
+        thesis = entries.pop("thesis-defaults")  # the anchor the package's defaults merge (saclite's entries: itself)
         assert (thesis["learning_starts"], thesis["batch_size"], thesis["tau"]) == (10000, 256, 0.005)
-        assert all(entry["learning_rate"] == 3e-4 and "policy_kwargs" in entry for entry in entries.values())
+        assert thesis["learning_rate"] == 3e-4
+        assert "actor_norm=None" in thesis["policy_kwargs"]
+        learning_rate, tau, actor_norm = (3e-4, 0.005, "None") if algo == "saclite" else (1e-3, 0.02, "'group'")
+        entries.pop("package-defaults", None)
+        assert all((entry["learning_rate"], entry["tau"]) == (learning_rate, tau) for entry in entries.values())
+        assert all(f"actor_norm={actor_norm}" in entry["policy_kwargs"] for entry in entries.values())
         for env in ("Pendulum-v1", "BipedalWalker-v3", "FetchReach-v4", "Navigation10D-v0", "dm_control/humanoid_CMU-run-v0"):
             assert env in entries, (algo, env)
         for name in ("HalfCheetah", "Hopper", "Walker2d", "Ant", "Humanoid"):
@@ -210,6 +228,22 @@ def test_hyperparameter_files_cover_the_thesis_environments():
             assert all(0 < entry["asymmetry"] < 1 for entry in entries.values())
             assert entries["dm_control/dog-run-v0"]["asymmetry"] == 0.7
         assert entries["FetchReach-v4"]["replay_buffer_class"] == "HerReplayBuffer"
+
+
+def test_thesis_names_read_the_same_entries_on_the_thesis_configuration():
+    from sb3_stabq.zoo import zoo_entries
+
+    for algo in ("td2gn", "aql"):
+        package, thesis = zoo_entries(algo), zoo_entries(f"{algo}_thesis")
+        assert set(package) == set(thesis) and len(package) > 30
+        for env, entry in package.items():
+            if env.endswith("-defaults"):
+                continue
+            assert (thesis[env]["learning_rate"], thesis[env]["tau"]) == (3e-4, 0.005), env
+            assert thesis[env]["policy_kwargs"] == entry["policy_kwargs"].replace("actor_norm='group'", "actor_norm=None")
+            levers = ("learning_rate", "tau", "policy_kwargs")
+            same = {key: value for key, value in entry.items() if key not in levers}
+            assert same == {key: value for key, value in thesis[env].items() if key not in levers}
 
 
 @pytest.mark.integration

@@ -21,7 +21,7 @@ envs: [dm_control/cheetah-run-v0, BipedalWalker-v3, HalfCheetah-v4]
 seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10}
 algorithms:
-  AQL-auto: {algo: aql, hyperparams: {asymmetry: auto}}
+  AQL-auto: {algo: aql_thesis, hyperparams: {asymmetry: auto}}
 # The verdict rules above as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py).
 claims:
   - title: "1. auto is at least on par with the best fixed alpha of the grid on cheetah-run"

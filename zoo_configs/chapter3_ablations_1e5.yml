@@ -38,11 +38,11 @@ envs: [dm_control/cheetah-run-v0, BipedalWalker-v3, HalfCheetah-v4]
 seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10}
 algorithms:
-  TD2: {algo: td2gn, hyperparams: {policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm=None, actor_norm=None)"}}
-  TD2-LN: {algo: td2gn, hyperparams: {policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='layer', actor_norm=None)"}}
-  TD2-GN: {algo: td2gn}
-  TD2-GN-noTN: {algo: td2gn, hyperparams: {tau: 1.0}}
-  DDPG-GN: {algo: aql, hyperparams: {asymmetry: 0.5}}
+  TD2: {algo: td2gn_thesis, hyperparams: {policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm=None, actor_norm=None)"}}
+  TD2-LN: {algo: td2gn_thesis, hyperparams: {policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='layer', actor_norm=None)"}}
+  TD2-GN: {algo: td2gn_thesis}
+  TD2-GN-noTN: {algo: td2gn_thesis, hyperparams: {tau: 1.0}}
+  DDPG-GN: {algo: aql_thesis, hyperparams: {asymmetry: 0.5}}
 # The verdict rules above as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py).
 claims:
   - title: "1. fig 3.3, GroupNorm is more effective than LayerNorm (TD2-GN against TD2-LN)"

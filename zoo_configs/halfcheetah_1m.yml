@@ -26,8 +26,8 @@ envs: [HalfCheetah-v4]
 seeds: 3
 budget: {n_timesteps: 1000000, eval_freq: 10000, eval_episodes: 10, checkpoint_freq: 50000}
 algorithms:
-  AQL-0.5: {algo: aql, hyperparams: {asymmetry: 0.5}}
-  TD2GN: {algo: td2gn}
+  AQL-0.5: {algo: aql_thesis, hyperparams: {asymmetry: 0.5}}
+  TD2GN: {algo: td2gn_thesis}
 # The verdict rules above as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py).
 claims:
   - title: "1. thesis table 3.1's cell (AQL, alpha 0.5) reproduces"

@@ -8,8 +8,8 @@ seeds: 3
 budget: {n_timesteps: 10000, eval_freq: 2000, eval_episodes: 10}
 hyperparams: {learning_starts: 1000}
 algorithms:
-  TD2GN: {algo: td2gn}
-  AQL-0.4: {algo: aql, hyperparams: {asymmetry: 0.4}}
-  AQL-0.6: {algo: aql, hyperparams: {asymmetry: 0.6}}
+  TD2GN: {algo: td2gn_thesis}
+  AQL-0.4: {algo: aql_thesis, hyperparams: {asymmetry: 0.4}}
+  AQL-0.6: {algo: aql_thesis, hyperparams: {asymmetry: 0.6}}
   TD3: {algo: td3}
   SAC: {algo: sac}

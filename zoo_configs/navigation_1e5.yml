@@ -18,6 +18,6 @@ score_bounds:
   Navigation10D-v0: [-1000.0, 1.0]
   Navigation50D-v0: [-1000.0, 1.0]
 algorithms:
-  TD2: {algo: td2gn, hyperparams: {policy_kwargs: "dict(critic_norm=None)"}}
-  TD2-LN: {algo: td2gn, hyperparams: {policy_kwargs: "dict(critic_norm='layer')"}}
-  TD2-LN-noTN: {algo: td2gn, hyperparams: {tau: 1.0, policy_kwargs: "dict(critic_norm='layer')"}}
+  TD2: {algo: td2gn_thesis, hyperparams: {policy_kwargs: "dict(critic_norm=None)"}}
+  TD2-LN: {algo: td2gn_thesis, hyperparams: {policy_kwargs: "dict(critic_norm='layer')"}}
+  TD2-LN-noTN: {algo: td2gn_thesis, hyperparams: {tau: 1.0, policy_kwargs: "dict(critic_norm='layer')"}}

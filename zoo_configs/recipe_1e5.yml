@@ -36,30 +36,42 @@
 #    intervals). Targets: Chosen not below TD3 on any of the 4 environments, and above Thesis (its IQM above and its
 #    interval not below) on at least 2 of the 4; stretch: Chosen's interval not below CrossQ's wherever CrossQ ran.
 #
+# The thesis configuration's zoo name is td2gn_thesis since TD2GN's defaults became Chosen's (the rule's outcome,
+# issue 34 item 2); until then it was td2gn, which trained the same (benchmarks/tools/same_training.py, bitwise).
+#
 # Checkpoints every 1e4 steps: a CrossQ run outlasts a work session. Labels are trained in the order
-# screen -> TD3, SAC -> Chosen -> CrossQ (`sb3-stabq bench ... --labels`), so that the screen is read first.
+# screen -> Chosen, Thesis, TD3, SAC -> the rest of Noise0.1 -> CrossQ (`sb3-stabq bench ... --labels`), so that the
+# screen is read first and the confirmation comes before the longest runs.
 name: recipe_1e5
 envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3, Walker2d-v4]
 seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10, checkpoint_freq: 10000}
 algorithms:
-  Thesis: {algo: td2gn}
+  Thesis: {algo: td2gn_thesis}
   ActorGN:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')"}
   LR1e-3:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {learning_rate: 0.001}
   Noise0.1:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {exploration_noise: 0.1, actor_noise: 0.0}
   Tau0.02:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {tau: 0.02}
+  # Added when the screen was read, by rule 2 alone: ActorGN, LR1e-3 and Tau0.02 kept, Noise0.1 not (claims.md).
+  # Their hyperparameters merged; the package's defaults since (`--algo td2gn` trains the same).
+  Chosen:
+    algo: td2gn_thesis
+    hyperparams:
+      learning_rate: 0.001
+      tau: 0.02
+      policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')"
   TD3:
     algo: td3
     env_hyperparams:
@@ -95,7 +107,7 @@ algorithms:
         env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
 # Rule 2 as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py), written before the screen
 # was read (4 of its 36 runs had finished). "higher": the intervals overlap and the lever's IQM is the higher one.
-# Chosen's claims (the targets of 3.) are added with Chosen.
+# Chosen's claims (the targets of 3.) were added with Chosen, before any of its runs.
 claims:
   - title: "keep ActorGN: its IQM above Thesis's on at least 2 of the 3 screen environments, its interval below on none"
     compare: [ActorGN, Thesis]
@@ -117,6 +129,22 @@ claims:
     envs: *screen
     verdicts: *keep
     over_envs: {at_least: 2}
+  - title: "Chosen not below TD3 on any of the 4 environments"
+    compare: [Chosen, TD3]
+    verdicts: &not-below {above: held, overlap: held, below: did not hold}
+    over_envs: all
+  - title: "Chosen above Thesis (its IQM above and its interval not below) on at least 2 of the 4 environments"
+    compare: [Chosen, Thesis]
+    verdicts: {above: held, higher: held, lower: not shown, below: not shown}
+    over_envs: {at_least: 2}
+  - title: "stretch: Chosen's interval not below CrossQ's wherever CrossQ ran"
+    compare: [Chosen, CrossQ]
+    verdicts: *not-below
+    over_envs: all
+  - title: "Reported, no target: Chosen against SAC"
+    compare: [Chosen, SAC]
+    verdicts: none
 figures:
   - {file: screen.png, curves: [Thesis, ActorGN, LR1e-3, Noise0.1, Tau0.02], title: "the screen: one lever at a time"}
   - {file: contenders.png, curves: [Thesis, TD3, SAC, CrossQ], title: "TD2GN's thesis configuration and the contenders"}
+  - {file: chosen.png, curves: [Chosen, Thesis, TD3, SAC, CrossQ], title: "Chosen (the package's defaults) and the contenders"}

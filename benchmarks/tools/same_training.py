@@ -3,6 +3,8 @@
 
     python benchmarks/tools/same_training.py 54a87e6:td2gn .:td2gn --env HalfCheetah-v4 \
         --params "policy_kwargs:dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')"
+    python benchmarks/tools/same_training.py 54a87e6:td2gn .:td2gn_thesis --env Pendulum-v1   # a renamed configuration
+    python benchmarks/tools/same_training.py 54a87e6:td2gn .:td2gn --first-params learning_rate:0.001   # new defaults
 
 Each side is ``COMMIT:ALGO`` (``.`` is this checkout, as installed). Each trains one short zoo run
 (``python -m sb3_stabq.zoo train``, so the zoo's hyperparameter file of that commit is read too) with the package of
@@ -42,8 +44,8 @@ def package_path(commit: str) -> Path | None:
     return path
 
 
-def train(side: str, args: argparse.Namespace, folder: Path) -> dict[str, th.Tensor]:
-    """Train one side's short run into ``folder``; its saved policy's state dict."""
+def train(side: str, args: argparse.Namespace, folder: Path, extra: list[str]) -> dict[str, th.Tensor]:
+    """Train one side's short run into ``folder`` (``extra``: its own zoo -params); its saved policy's state dict."""
     commit, _, algo = side.partition(":")
     if not algo:
         raise SystemExit(f"{side!r}: write each side as COMMIT:ALGO, e.g. 54a87e6:td2gn or .:td2gn")
@@ -54,7 +56,7 @@ def train(side: str, args: argparse.Namespace, folder: Path) -> dict[str, th.Ten
     command = [
         sys.executable, "-m", "sb3_stabq.zoo", "train", "--algo", algo, "--env", args.env, "--seed", str(args.seed),
         "-n", str(args.steps), "--eval-freq", "-1", "-f", str(folder), "--num-threads", "1",
-        "-params", f"learning_starts:{args.learning_starts}", *args.params,
+        "-params", f"learning_starts:{args.learning_starts}", *args.params, *extra,
     ]  # fmt: skip
     finished = subprocess.run(command, cwd=REPOSITORY, env=environment, capture_output=True, text=True)
     if finished.returncode != 0:
@@ -86,9 +88,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--learning-starts", type=int, default=500)
     parser.add_argument("--params", nargs="*", default=[], help="zoo -params KEY:VALUE for both sides")
+    parser.add_argument(
+        "--first-params", nargs="*", default=[], help="zoo -params KEY:VALUE for the first side only (after --params)"
+    )
     args = parser.parse_args(argv)
+    sides = ((args.first, args.first_params), (args.second, []))
     with tempfile.TemporaryDirectory(prefix="same_training_") as folder:
-        a, b = (train(side, args, Path(folder) / str(i)) for i, side in enumerate((args.first, args.second)))
+        a, b = (train(side, args, Path(folder) / str(i), extra) for i, (side, extra) in enumerate(sides))
     lines = differences(a, b)
     print(f"{args.first} and {args.second} on {args.env} ({args.steps} steps, seed {args.seed}): {len(a)} tensors, "
           + ("all bitwise equal" if not lines else f"{len(lines)} differ"))  # fmt: skip

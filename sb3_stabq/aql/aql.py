@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from sb3_stabq.td2gn.td2gn import TD2GN
+from sb3_stabq.td2gn.td2gn import TD2GN, TD2GNThesis
 
 
 class AQL(TD2GN):
     """
     Asymmetric Q-learning: TD2GN with a single normalized critic (``n_critics=1``) whose alpha-asymmetric
-    TD loss replaces the twin critics' minimum as the source of pessimism (thesis 3.4). ``asymmetry`` is
+    TD loss replaces the twin critics' minimum as the source of pessimism (thesis 3.4). Its defaults are TD2GN's
+    (learning rate 1e-3, tau 0.02, a GroupNorm actor); :class:`AQLThesis` has the thesis' configuration. ``asymmetry`` is
     required: the best alpha depends on the environment (thesis table 3.1: about 0.4-0.7 on DMC, more for a
     larger action dimension; 0.5 is DDPG's symmetric loss).
 
@@ -41,3 +42,11 @@ class AQL(TD2GN):
 
     def _algorithm_policy_kwargs(self) -> dict[str, Any]:
         return {**super()._algorithm_policy_kwargs(), "n_critics": 1}
+
+
+class AQLThesis(TD2GNThesis, AQL):
+    """
+    AQL with the thesis' configuration (section 3.2): learning rate 3e-4, tau 0.005 and an actor without
+    normalization, as :class:`~sb3_stabq.td2gn.td2gn.TD2GNThesis` is to TD2GN. The arguments are :class:`AQL`'s.
+    In the RL Zoo: ``--algo aql_thesis``.
+    """

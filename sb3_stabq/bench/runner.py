@@ -123,12 +123,15 @@ def zoo_hyperparams_entry(algo: str, env: str) -> dict[str, Any] | None:
     ``default`` entry for an environment without one), or ``None``."""
     import rl_zoo3
 
-    from sb3_stabq.zoo import ZOO_ALGOS, hyperparams_file
+    from sb3_stabq.zoo import ZOO_ALGOS, zoo_entries
 
-    path = hyperparams_file(algo) if algo in ZOO_ALGOS else Path(rl_zoo3.__file__).parent / "hyperparams" / f"{algo}.yml"
-    if not path.exists():
-        return None
-    entries = yaml.load(path.read_text(), Loader=yaml.UnsafeLoader) or {}
+    if algo in ZOO_ALGOS:
+        entries = zoo_entries(algo)
+    else:
+        path = Path(rl_zoo3.__file__).parent / "hyperparams" / f"{algo}.yml"
+        if not path.exists():
+            return None
+        entries = yaml.load(path.read_text(), Loader=yaml.UnsafeLoader) or {}
     return entries.get(env, entries.get("default"))  # the zoo falls back to a `default` entry too
 
 

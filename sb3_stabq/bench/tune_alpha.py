@@ -58,7 +58,7 @@ from sb3_stabq.zoo.study import zoo_storage
 
 TABLE_3_1_GRID = (0.1, 0.2, 0.4, 0.5, 0.6, 0.7, 0.9, 0.99)
 ALPHA_LOW, ALPHA_HIGH = 0.001, 0.999  # the search space of alpha; the grid must lie in it
-TUNED_ALGOS = ("aql", "td2gn")
+TUNED_ALGOS = ("aql", "td2gn", "aql_thesis", "td2gn_thesis")
 HEARTBEAT_INTERVAL_S, MAX_RETRY, SQLITE_LOCK_TIMEOUT_S = 30, 3, 60.0
 POLL_S = 2.0
 # what Optuna says when a trial of this worker was failed by another one (as stale) while it trained
@@ -263,12 +263,15 @@ def _create_or_load(args: argparse.Namespace) -> Any:
     grid = parse_alphas(args.alphas) if args.alphas else list(TABLE_3_1_GRID)
     sampler = optuna.samplers.GridSampler({"asymmetry": grid}) if args.sampler == "grid" else optuna.samplers.TPESampler()
     pruner = optuna.pruners.MedianPruner(n_warmup_steps=0) if args.pruner == "median" else optuna.pruners.NopPruner()
+    # what every trial trains with besides alpha: a worker whose zoo entry differs (other defaults) cannot join
+    entry = {key: value for key, value in (zoo_hyperparams_entry(args.algo, args.env) or {}).items() if key != "asymmetry"}
     settings = {
         "algo": args.algo,
         "env": args.env,
         "seeds": args.seeds,
         "n_timesteps": args.n_timesteps,
         "sampler": args.sampler,
+        "hyperparams": entry,
     }
     for _ in range(10):
         try:
@@ -297,12 +300,24 @@ def _create_or_load(args: argparse.Namespace) -> Any:
         time.sleep(0.5)
         study = optuna.load_study(study_name=args.study_name, storage=storage, sampler=sampler, pruner=pruner)
     stored = study.user_attrs.get("settings")
-    if stored is not None and stored != settings:
+    if stored is not None and not _same_study(stored, settings):
+        before = "hyperparams" not in stored and not str(stored.get("algo")).endswith("_thesis")
+        hint = f" (it trained the thesis' configuration: --algo {stored.get('algo')}_thesis)" if before else ""
         raise TuneAlphaError(
             f"study {args.study_name!r} was created with {stored}, this command asks for {settings}: use the same "
-            "--algo/--env/--seeds/--n-timesteps/--sampler to join it, or another --study-name for a new study."
+            f"--algo/--env/--seeds/--n-timesteps/--sampler and zoo entry to join it{hint}, or another --study-name "
+            "for a new study."
         )
     return study
+
+
+def _same_study(stored: dict[str, Any], settings: dict[str, Any]) -> bool:
+    """Whether a worker with ``settings`` trains what the study's trials trained. A study created before studies
+    recorded their zoo entry ran when every algorithm had the thesis' configuration: ``--algo X_thesis`` joins it."""
+    if "hyperparams" not in stored:
+        recorded = {key: value for key, value in settings.items() if key != "hyperparams"}
+        return {**stored, "algo": f"{stored.get('algo')}_thesis"} == recorded
+    return stored == settings
 
 
 def _waiting(study: Any) -> int:

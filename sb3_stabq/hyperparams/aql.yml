@@ -1,9 +1,13 @@
-# RL Zoo hyperparameters for AQL (sb3-stabq). The algorithm's defaults are the thesis' (section 3.2; see README):
-# lr 3e-4, batch 256, buffer 1e6, learning_starts 1e4, gamma 0.99, tau 0.005, [256, 256] with GroupNorm(16) critics.
-# An entry sets the budget (thesis: 1e6 steps for MuJoCo, DMC and Box2D; 1e5 for Navigation) and what differs.
-# Every entry merges the thesis' configuration below (`<<: *thesis`, the same values as the class defaults),
-# so that a run's config.yml records what it trained with; an entry's own keys override it. GroupNorm's groups
-# follow the thesis' rule (16 for width 256; sb3_stabq.networks.layers.group_count).
+# RL Zoo hyperparameters for AQL (sb3-stabq). Every entry merges the package's defaults below (`<<: *defaults`,
+# the same values as AQL's class defaults), so that a run's config.yml records what it trained with; an entry's
+# own keys override them. An entry sets the budget (thesis: 1e6 steps for MuJoCo, DMC and Box2D; 1e5 for
+# Navigation) and what differs. GroupNorm's groups follow the thesis' rule (16 for width 256;
+# sb3_stabq.networks.layers.group_count).
+#
+# The thesis' configuration (section 3.2): lr 3e-4, batch 256, buffer 1e6, learning_starts 1e4, gamma 0.99, tau
+# 0.005, [256, 256] with GroupNorm(16) critics and an actor without normalization. `--algo aql_thesis` reads these
+# same entries on it instead (aql_thesis.py beside this file); the suites committed before the defaults changed
+# name it.
 thesis-defaults: &thesis
   learning_rate: !!float 3e-4
   buffer_size: 1000000
@@ -19,21 +23,30 @@ thesis-defaults: &thesis
   actor_noise: 0.2
   policy_kwargs: "dict(net_arch=[256, 256], n_critics=1, critic_norm='group', actor_norm=None)"
 
+# The package's defaults: the thesis' configuration with the levers that benchmarks/results/recipe_1e5's screen
+# kept (docs/modules/td2gn.md, "Defaults"): learning rate 1e-3, tau 0.02, and GroupNorm after the actor's hidden
+# layers too.
+package-defaults: &defaults
+  <<: *thesis
+  learning_rate: !!float 1e-3
+  tau: 0.02
+  policy_kwargs: "dict(net_arch=[256, 256], n_critics=1, critic_norm='group', actor_norm='group')"
+
 # asymmetry (alpha) comes from thesis table 3.1 where it reports the task; 0.5 (the symmetric loss) elsewhere,
 # to be tuned: rl_zoo3 train --algo aql --env ENV -optimize (see README).
-# Any environment without an entry of its own (the zoo reads `default`): the thesis' one configuration for every
+# Any environment without an entry of its own (the zoo reads `default`): the package's one configuration for every
 # task, at its MuJoCo/DMC/Box2D budget of 1e6 steps. Box action spaces only; a discrete one is refused.
 # AQL's default alpha is 0.5, the symmetric loss (DDPG-GN): table 3.1's best or near-best column on MuJoCo and
 # Box2D (HalfCheetah-v4 10300 at 0.5); DMC tasks of larger action dimension want more (tune-alpha, or 'auto').
 default:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # quick check: solves Pendulum within about 1e4 steps (alpha 0.6, as in tests/test_learning.py)
 Pendulum-v1:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 2e4
   policy: 'MlpPolicy'
   learning_starts: 1000
@@ -41,39 +54,39 @@ Pendulum-v1:
 
 # table 3.1: 10300 at 0.5 (10000 at 0.6), the best column
 HalfCheetah-v4:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 HalfCheetah-v5:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # not in table 3.1: symmetric loss, tune it
 Hopper-v4:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Hopper-v5:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # not in table 3.1: symmetric loss, tune it
 Walker2d-v4:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Walker2d-v5:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.5
@@ -86,14 +99,14 @@ Walker2d-v5:
 # all three. It is read from the thesis' 1e6-step table and text, not measured here (no sweep of these environments
 # has run in this repository); tune it: sb3-stabq tune-alpha --algo aql --env Ant-v4 --sampler grid ... (README).
 Ant-v4:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.7
 
 # as Ant-v4 (table 3.1 reports v4)
 Ant-v5:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.7
@@ -101,14 +114,14 @@ Ant-v5:
 # table 3.1 (1e6 steps, 12 seeds): 247, 340, 859, 2550 at alpha 0.1, 0.2, 0.4, 0.5, the 0.6-0.99 cells
 # garbled in our copy; alpha 0.7 for the reasons given at Ant-v4 (not measured here: tune it)
 Humanoid-v4:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.7
 
 # as Humanoid-v4 (table 3.1 reports v4)
 Humanoid-v5:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.7
@@ -116,14 +129,14 @@ Humanoid-v5:
 # table 3.1 (1e6 steps, 12 seeds): -111, -91.4, 124, 168 at alpha 0.1, 0.2, 0.4, 0.5, the 0.6-0.99 cells
 # garbled in our copy; alpha 0.7 for the reasons given at Ant-v4 (not measured here: tune it)
 BipedalWalker-v3:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   asymmetry: 0.7
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 340 at 0.5, the best column
 dm_control/acrobot-swingup-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -131,7 +144,7 @@ dm_control/acrobot-swingup-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 941 at 0.4, the best column
 dm_control/finger-turn_hard-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -139,7 +152,7 @@ dm_control/finger-turn_hard-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/hopper-hop-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -147,7 +160,7 @@ dm_control/hopper-hop-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/fish-swim-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -155,7 +168,7 @@ dm_control/fish-swim-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 778 at 0.5, the best column
 dm_control/cheetah-run-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -163,7 +176,7 @@ dm_control/cheetah-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/walker-run-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -171,7 +184,7 @@ dm_control/walker-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 776 at 0.6, the best column
 dm_control/quadruped-run-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -179,7 +192,7 @@ dm_control/quadruped-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/swimmer-swimmer15-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -187,7 +200,7 @@ dm_control/swimmer-swimmer15-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/humanoid-stand-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -195,7 +208,7 @@ dm_control/humanoid-stand-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 129 at 0.6, the best column
 dm_control/humanoid-run-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -203,7 +216,7 @@ dm_control/humanoid-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; table 3.1: 197 at 0.7, the best column
 dm_control/dog-run-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -211,7 +224,7 @@ dm_control/dog-run-v0:
 
 # DMC (thesis tables 2.3 / 3.1) through shimmy; observations flattened to float32 for MlpPolicy; not in table 3.1: symmetric loss, tune it
 dm_control/humanoid_CMU-run-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
@@ -219,50 +232,50 @@ dm_control/humanoid_CMU-run-v0:
 
 # Navigation-ND (thesis 3.2, fig. 3.1: 1e5 steps)
 Navigation1D-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation2D-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation5D-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation10D-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation20D-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation50D-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 Navigation100D-v0:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   asymmetry: 0.5
 
 # Gymnasium-Robotics goal task with HER (needs the 'robotics' extra)
 FetchReach-v4:
-  <<: *thesis
+  <<: *defaults
   n_timesteps: !!float 2e4
   policy: 'MultiInputPolicy'
   learning_starts: 1000

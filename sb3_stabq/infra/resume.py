@@ -24,6 +24,7 @@ on a signal is mid-episode: the run continues with a new episode, and from there
 
 from __future__ import annotations
 
+import inspect
 import pickle
 import random
 import shutil
@@ -44,6 +45,12 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_stabq.infra.checkpoint import Checkpoint, CheckpointStore
 
+# Constructor values a resumed run must share with the interrupted one (where the model has them): set_parameters
+# restores the weights only, so a model built with other values would go on training differently without a word.
+CONSTRUCTION = (
+    "learning_rate", "tau", "gamma", "batch_size", "learning_starts", "gradient_steps", "exploration_noise",
+    "target_policy_noise", "target_noise_clip", "actor_noise", "asymmetry",
+)  # fmt: skip
 RESUMABLE_EXIT = 75  # EX_TEMPFAIL: the run stopped on a signal after writing a checkpoint; run it again to continue
 SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1)
 # Attributes of the model that its zip holds and a resumed run needs (the policy and optimizers load separately).
@@ -157,6 +164,37 @@ def _rewrite(file: Any, text: str) -> None:
     file.truncate()
     file.write(text)
     file.flush()
+
+
+def _built_policy_kwargs(model: Any, attributes: dict[str, Any]) -> dict[str, Any]:
+    """The policy arguments of a model with ``attributes`` (its ``policy_kwargs`` over the algorithm's
+    ``policy_defaults``, where it has them, over the policy class's defaults)."""
+    parameters = inspect.signature(model.policy_class.__init__).parameters.values()
+    defaults = {p.name: p.default for p in parameters if p.default is not inspect.Parameter.empty}
+    return {**defaults, **(attributes.get("policy_defaults") or {}), **(attributes.get("policy_kwargs") or {})}
+
+
+def constructed_differently(model: Any, saved: dict[str, Any]) -> list[str]:
+    """The constructor values (:data:`CONSTRUCTION`, the policy's arguments) in which ``model`` differs from the
+    saved model data ``saved``; a number schedule (a callable) is not compared."""
+    differences = [
+        f"{name} {saved[name]!r} there, {getattr(model, name)!r} here"
+        for name in CONSTRUCTION
+        if name in saved
+        and hasattr(model, name)
+        and not callable(saved[name])
+        and not callable(getattr(model, name))
+        and saved[name] != getattr(model, name)
+    ]
+    if "policy_kwargs" in saved:
+        there = _built_policy_kwargs(model, saved)
+        here = _built_policy_kwargs(model, vars(model))
+        differences += [
+            f"policy_kwargs[{key!r}] {there.get(key)!r} there, {here.get(key)!r} here"
+            for key in sorted(there.keys() | here.keys())
+            if key != "device" and there.get(key) != here.get(key)
+        ]
+    return differences
 
 
 class ResumableTraining(BaseCallback):
@@ -316,8 +354,16 @@ class ResumableTraining(BaseCallback):
     def _restore(self, checkpoint: Checkpoint) -> None:
         """Load ``checkpoint`` into the model, its buffer, the callbacks, the environments and the files."""
         model = self.model
-        model.set_parameters(str(checkpoint.path / "model.zip"), exact_match=True, device=model.device)
         data, _, variables = load_from_zip_file(checkpoint.path / "model.zip", device=model.device)
+        differences = constructed_differently(model, data or {})
+        if differences:
+            raise ValueError(
+                f"the checkpoint in {checkpoint.path} is of a model built with other arguments than this one "
+                f"({'; '.join(differences)}): resume with the arguments of the interrupted run. (A run started before "
+                "TD2GN's and AQL's defaults changed trained the thesis' configuration: TD2GNThesis / AQLThesis, or "
+                "--algo td2gn_thesis / aql_thesis.)"
+            )
+        model.set_parameters(str(checkpoint.path / "model.zip"), exact_match=True, device=model.device)
         for name in MODEL_STATE:
             if data is not None and name in data:
                 setattr(model, name, data[name])

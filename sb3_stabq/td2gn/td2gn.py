@@ -43,11 +43,13 @@ class TD2GN(EnsembleCriticAlgorithm):
     :param policy: ``"MlpPolicy"``, ``"CnnPolicy"`` (images), ``"MultiInputPolicy"`` (Dict) or a :class:`TD2GNPolicy`
         subclass
     :param env: the environment (a Gymnasium env, a VecEnv or a registered id)
-    :param learning_rate: Adam learning rate of actor and critic (a float or a schedule)
+    :param learning_rate: Adam learning rate of actor and critic (a float or a schedule); 1e-3 by default, the
+        thesis' 3e-4 in :class:`TD2GNThesis`
     :param buffer_size: replay buffer size
     :param learning_starts: steps of uniform random actions before learning starts
     :param batch_size: minibatch size of each gradient step
-    :param tau: EMA rate of the target critic; ``1.0`` means no target network, ``0`` a frozen one
+    :param tau: EMA rate of the target critic (0.02 by default, the thesis' 0.005 in :class:`TD2GNThesis`); ``1.0``
+        means no target network, ``0`` a frozen one
     :param gamma: discount factor
     :param train_freq: update the model every ``train_freq`` steps (or ``(n, "episode")``)
     :param gradient_steps: gradient steps after each rollout (``-1``: as many as environment steps)
@@ -72,7 +74,8 @@ class TD2GN(EnsembleCriticAlgorithm):
     :param stats_window_size: episodes averaged for rollout logging
     :param tensorboard_log: tensorboard log folder
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``n_critics``, ``critic_norm``,
-        ``norm_groups``, ``actor_norm``, ``critic_arch``, ``n_blocks``, ...)
+        ``norm_groups``, ``actor_norm``, ``critic_arch``, ``n_blocks``, ...). ``actor_norm`` is ``"group"`` unless
+        given (GroupNorm after each hidden layer of the actor too; ``None`` in :class:`TD2GNThesis`)
     :param verbose: 0 none, 1 info, 2 debug
     :param seed: random seed
     :param device: ``"cpu"``, ``"cuda"`` or ``"auto"``
@@ -86,16 +89,19 @@ class TD2GN(EnsembleCriticAlgorithm):
     }
     policy: TD2GNPolicy
     actor: DeterministicActor
+    # The levers benchmarks/results/recipe_1e5 kept (with learning_rate=1e-3 and tau=0.02): docs/modules/td2gn.md,
+    # "Defaults".
+    default_policy_kwargs: ClassVar[dict[str, Any]] = {"actor_norm": "group"}
 
     def __init__(
         self,
         policy: str | type[TD2GNPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = 3e-4,
+        learning_rate: float | Schedule = 1e-3,
         buffer_size: int = 1_000_000,
         learning_starts: int = 10_000,
         batch_size: int = 256,
-        tau: float = 0.005,
+        tau: float = 0.02,
         gamma: float = 0.99,
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
@@ -172,3 +178,19 @@ class TD2GN(EnsembleCriticAlgorithm):
         actor_loss = self._optimizer_step(self.actor.optimizer, actor_loss, lr)
         self._update_target()
         return {"critic_loss": critic_loss, "actor_loss": actor_loss, "q_mean": q_mean}
+
+
+class TD2GNThesis(TD2GN):
+    """
+    TD2GN with the thesis' configuration (section 3.2), which was TD2GN's default until the recipe_1e5 screen:
+    learning rate 3e-4, tau 0.005 and an actor without normalization (``actor_norm=None``), where :class:`TD2GN`
+    has 1e-3, 0.02 and a GroupNorm actor. Otherwise the same algorithm and model: a file saved by either loads into
+    both. The arguments are :class:`TD2GN`'s. In the RL Zoo: ``--algo td2gn_thesis``.
+    """
+
+    default_policy_kwargs: ClassVar[dict[str, Any]] = {"actor_norm": None}
+
+    def __init__(
+        self, policy: Any, env: Any, learning_rate: float | Schedule = 3e-4, tau: float = 0.005, **kwargs: Any
+    ) -> None:
+        super().__init__(policy, env, learning_rate=learning_rate, tau=tau, **kwargs)

@@ -63,12 +63,13 @@ class ModelLoadError(ValueError):
     """A saved model or replay buffer could not be read (truncated, corrupted, or not a saved file)."""
 
 
-def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> str | None:
+def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> dict[str, Any]:
     """
     Check that ``path`` is an intact SB3 model archive: a zip whose members all pass their CRC check and
     that holds the ``data`` and ``policy.pth`` entries. Raises ``zipfile.BadZipFile`` otherwise.
 
-    :return: the package algorithm that saved it (``algorithm_name``; ``None`` for files saved before it was recorded)
+    :return: its saved attributes as stored (JSON), e.g. ``algorithm_name``, the package algorithm that saved it
+        (absent from files saved before it was recorded)
     """
     file = open_path(path, "r", suffix="zip")
     start = file.tell()
@@ -85,8 +86,7 @@ def check_saved_model(path: str | pathlib.Path | io.BufferedIOBase) -> str | Non
         raise zipfile.BadZipFile(f"the archive member {damaged!r} fails its CRC check")
     if missing:
         raise zipfile.BadZipFile(f"the archive lacks {sorted(missing)}")
-    name = data.get("algorithm_name")
-    return name if isinstance(name, str) else None
+    return data
 
 
 def _load_error(cls: type, path: Any, error: Exception) -> ModelLoadError:
@@ -130,6 +130,10 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     _guarded_losses: ClassVar[dict[str, str]] = {"critic_loss": "critic loss", "actor_loss": "actor loss"}
     # asymmetry="auto" compares Q with observed returns: it needs Q to value the returns alone (no entropy bonus).
     _supports_auto_asymmetry: ClassVar[bool] = True
+    #: Policy arguments a model gets unless ``policy_kwargs`` gives them (``policy_kwargs`` stays as given). A model
+    #: keeps them as ``policy_defaults``, which is saved with it: a file saved before they were recorded was built
+    #: with the policy's own defaults, and loads so.
+    default_policy_kwargs: ClassVar[dict[str, Any]] = {}
 
     def __init__(
         self,
@@ -142,6 +146,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
     ) -> None:
         kwargs.update(sde_support=False, supported_action_spaces=(spaces.Box,), support_multi_env=True)
         super().__init__(*args, **kwargs)
+        self.policy_defaults = dict(self.default_policy_kwargs)
         self.asymmetry = asymmetry
         self.on_non_finite = on_non_finite
         self.compile_update = compile_update
@@ -170,7 +175,7 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         # The policy gets the algorithm's own settings on top of the user's policy_kwargs, which stay as given
         # (SB3's load(path, policy_kwargs=...) compares them with the saved ones).
         user_policy_kwargs = self.policy_kwargs
-        self.policy_kwargs = {**user_policy_kwargs, **self._algorithm_policy_kwargs()}
+        self.policy_kwargs = {**self.policy_defaults, **user_policy_kwargs, **self._algorithm_policy_kwargs()}
         try:
             super()._setup_model()
         finally:
@@ -285,8 +290,13 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
 
     @classmethod
     def _algorithm_family(cls) -> str:
-        """The package's algorithm this class is (itself, or the one a user's subclass derives from)."""
-        return next(klass.__name__ for klass in cls.__mro__ if klass.__module__.startswith("sb3_stabq."))
+        """The package's algorithm this class is (itself, or the one a user's subclass derives from). A ``...Thesis``
+        class is a configuration of its algorithm (other defaults, the same model): their files load into each other."""
+        return next(
+            klass.__name__
+            for klass in cls.__mro__
+            if klass.__module__.startswith("sb3_stabq.") and not klass.__name__.endswith("Thesis")
+        )
 
     def _algorithm_policy_kwargs(self) -> dict[str, Any]:
         """Policy arguments that follow from the algorithm's own: the target critic exists only when ``tau < 1``."""
@@ -457,10 +467,13 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
         ``ValueError`` naming the right class for a file saved by another algorithm (e.g. TD2GN into AQL).
         """
         try:
-            saved_by = check_saved_model(path)
+            saved = check_saved_model(path)
         except _DAMAGED_FILE_ERRORS as error:
             raise _load_error(cls, path, error) from error
-        if saved_by is not None and saved_by != cls._algorithm_family():
+        saved_by = saved.get("algorithm_name")
+        if "policy_defaults" not in saved:  # saved before they were recorded: built with the policy's own defaults
+            kwargs.setdefault("policy_defaults", {})
+        if isinstance(saved_by, str) and saved_by != cls._algorithm_family():
             raise ValueError(
                 f"{path} holds a model saved by {saved_by}, which {cls.__name__} cannot load: load it with "
                 f"{saved_by}.load(path) (from sb3_stabq import {saved_by})."

@@ -11,11 +11,22 @@ import os
 from pathlib import Path
 from typing import Any
 
-from sb3_stabq.aql import AQL
-from sb3_stabq.saclite import SACLite
-from sb3_stabq.td2gn import TD2GN
+import yaml
 
-ZOO_ALGOS: dict[str, Any] = {"td2gn": TD2GN, "aql": AQL, "saclite": SACLite}
+from sb3_stabq.aql import AQL, AQLThesis
+from sb3_stabq.saclite import SACLite
+from sb3_stabq.td2gn import TD2GN, TD2GNThesis
+
+ZOO_ALGOS: dict[str, Any] = {
+    "td2gn": TD2GN,
+    "aql": AQL,
+    "saclite": SACLite,
+    "td2gn_thesis": TD2GNThesis,
+    "aql_thesis": AQLThesis,
+}
+# `--algo X_thesis`: X's entries with the thesis' configuration as their base (the `thesis` anchor of X.yml in place
+# of the package's `defaults`), read through X_thesis.py in the package's hyperparams folder.
+THESIS_OF: dict[str, str] = {"td2gn_thesis": "td2gn", "aql_thesis": "aql"}
 _registered = False
 
 
@@ -30,11 +41,34 @@ def hyperparams_dir() -> Path:
 
 
 def hyperparams_file(algo: str) -> Path:
+    """The file the zoo reads for ``--algo ALGO``: ``ALGO.yml``; ``ALGO.py`` of the package for a thesis name."""
+    if algo in THESIS_OF:
+        return Path(__file__).resolve().parent.parent / "hyperparams" / f"{algo}.py"
     return hyperparams_dir() / f"{algo}.yml"
 
 
+def thesis_entries(algo: str) -> dict[str, Any]:
+    """
+    ``ALGO.yml``'s entries on the thesis' configuration: each entry's merge of the package's defaults
+    (``<<: *defaults``) read as a merge of the thesis' (``<<: *thesis``), its own keys kept. These are exactly the
+    entries ``--algo ALGO`` read before the defaults changed (benchmarks/results/recipe_1e5).
+    """
+    text = hyperparams_file(algo).read_text()
+    entries: dict[str, Any] = yaml.safe_load(text.replace("<<: *defaults", "<<: *thesis"))
+    return entries
+
+
+def zoo_entries(algo: str) -> dict[str, Any]:
+    """The entries (environment id -> hyperparameters) that ``rl_zoo3 train --algo ALGO`` reads for our algorithms."""
+    if algo in THESIS_OF:
+        return thesis_entries(THESIS_OF[algo])
+    entries: dict[str, Any] = yaml.safe_load(hyperparams_file(algo).read_text()) or {}
+    return entries
+
+
 def register() -> None:
-    """Add TD2GN, AQL and SACLite to the RL Zoo (``rl_zoo3 train/enjoy --algo td2gn|aql|saclite``)."""
+    """Add TD2GN, AQL and SACLite to the RL Zoo (``rl_zoo3 train/enjoy --algo td2gn|aql|saclite``, and the thesis'
+    configuration as ``td2gn_thesis|aql_thesis``)."""
     global _registered
     if _registered:
         return

@@ -73,5 +73,11 @@ def sample_saclite_params(trial: optuna.Trial, n_actions: int, n_envs: int, addi
     return _finish(trial, params, additional_args)
 
 
-SAMPLERS = {"td2gn": sample_td2gn_params, "aql": sample_aql_params, "saclite": sample_saclite_params}
+SAMPLERS = {
+    "td2gn": sample_td2gn_params,
+    "aql": sample_aql_params,
+    "saclite": sample_saclite_params,
+    "td2gn_thesis": sample_td2gn_params,
+    "aql_thesis": sample_aql_params,
+}
 CONVERTERS = dict.fromkeys(SAMPLERS, convert_stabq_params)

@@ -8,7 +8,7 @@ from typing import Any
 
 import yaml
 
-from sb3_stabq.zoo import ZOO_ALGOS, hyperparams_file
+from sb3_stabq.zoo import ZOO_ALGOS, zoo_entries
 
 
 def zoo_storage(storage: str) -> Any:
@@ -45,8 +45,7 @@ def best_params_entry(storage: str, study_name: str, algo: str, env_id: str) -> 
     if not completed:
         raise ValueError(f"Study {study_name!r} in {storage} has no completed trial yet: run more trials first.")
     best = study.best_trial
-    with open(hyperparams_file(algo)) as file:
-        entry = dict(yaml.safe_load(file).get(env_id, {}))
+    entry = dict(zoo_entries(algo).get(env_id, {}))
     converted = CONVERTERS[algo](best.params)
     policy_kwargs = converted.pop("policy_kwargs", {})
     entry.update(converted)

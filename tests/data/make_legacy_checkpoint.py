@@ -21,9 +21,10 @@ FOLDER = Path(__file__).parent / "legacy_checkpoint"
 CHECKPOINT_FREQ, STOP_AT = 400, 450
 
 
-def legacy_model() -> TD2GN:
+def legacy_model(algorithm: type[TD2GN] = TD2GN) -> TD2GN:
+    """The fixture's model; today that configuration is ``TD2GNThesis`` (TD2GN's defaults then)."""
     env = DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1"))])
-    return TD2GN(
+    return algorithm(
         "MlpPolicy", env, learning_starts=200, batch_size=16, seed=0, compile_update=False,
         policy_kwargs={"net_arch": [8, 8]},
     )  # fmt: skip

@@ -9,6 +9,6 @@ envs: [HalfCheetah-v4, Hopper-v4]
 seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10}
 algorithms:
-  TD2GN: {algo: td2gn}
+  TD2GN: {algo: td2gn_thesis}
   TD3: {algo: td3}
   SAC: {algo: sac}

@@ -36,6 +36,9 @@
 #    intervals). Targets: Chosen not below TD3 on any of the 4 environments, and above Thesis (its IQM above and its
 #    interval not below) on at least 2 of the 4; stretch: Chosen's interval not below CrossQ's wherever CrossQ ran.
 #
+# The thesis configuration's zoo name is td2gn_thesis since TD2GN's defaults became Chosen's (the rule's outcome,
+# issue 34 item 2); until then it was td2gn, which trained the same (benchmarks/tools/same_training.py, bitwise).
+#
 # Checkpoints every 1e4 steps: a CrossQ run outlasts a work session. Labels are trained in the order
 # screen -> TD3, SAC -> Chosen -> CrossQ (`sb3-stabq bench ... --labels`), so that the screen is read first.
 name: recipe_1e5
@@ -43,21 +46,21 @@ envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3, Walker2d-v4]
 seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10, checkpoint_freq: 10000}
 algorithms:
-  Thesis: {algo: td2gn}
+  Thesis: {algo: td2gn_thesis}
   ActorGN:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')"}
   LR1e-3:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {learning_rate: 0.001}
   Noise0.1:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {exploration_noise: 0.1, actor_noise: 0.0}
   Tau0.02:
-    algo: td2gn
+    algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {tau: 0.02}
   TD3:
