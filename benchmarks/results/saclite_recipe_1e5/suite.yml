@@ -2,8 +2,10 @@
 # critics and trails SB3 SAC the same way at 1e5 steps (mujoco_1e5_saclite: 4342 [3869, 4862] against 5218 [4915,
 # 5623] on HalfCheetah-v4). All three kept levers apply to it (none of them is TD2GN's exploration noise):
 #   SACLite          its zoo entries: the thesis' configuration, SACLite's defaults (lr 3e-4, tau 0.005, actor_norm
-#                    None). Its HalfCheetah-v4 runs are those of mujoco_1e5_saclite (the same command; copied by
-#                    benchmarks/tools/reuse_runs.py, which records where each came from in its run.json)
+#                    None). Trained here on both environments: mujoco_1e5_saclite's HalfCheetah-v4 runs have the same
+#                    command, but their commit (c064684) does not train SACLite bitwise as today's package does
+#                    (benchmarks/tools/same_training.py c064684:saclite ...: all 20 tensors differ), so both labels
+#                    train with the same code
 #   SACLite-Chosen   the same with recipe_1e5's Chosen levers: learning rate 1e-3, tau 0.02, a GroupNorm actor
 # on HalfCheetah-v4 and Walker2d-v4, 3 seeds, the chapter-3 protocol (1e5 steps, 10 deterministic evaluation
 # episodes every 1e4 steps). SB3 SAC (the zoo's hyperparameters) is read from recipe_1e5's runs on both.
