@@ -13,7 +13,10 @@
 #                HalfCheetah-v4 fell (2918 against 5039, chapter3_ablations_1e5); 0.02 is the RL Zoo's tuned tau of
 #                SAC on BipedalWalker-v3, a step towards the former that keeps a target network
 #    Thesis's runs on the three screen environments are those of chapter3_ablations_1e5's TD2-GN (the same command;
-#    copied by benchmarks/tools/reuse_runs.py, which records where each came from in its run.json).
+#    copied by benchmarks/tools/reuse_runs.py, which records where each came from in its run.json). Those of
+#    cheetah-run and BipedalWalker-v3 train bitwise as 54a87e6 does; those of HalfCheetah-v4 (mujoco_1e5's, trained
+#    before b077860) do not (benchmarks/tools/same_training.py c29b66b:td2gn 54a87e6:td2gn: 18 of 18 tensors differ):
+#    the same configuration, other arithmetic.
 #
 # 2. Rule, fixed before the first run. "Interval" = the 95% stratified-bootstrap interval of the final-score IQM over
 #    the 3 seeds (sb3-stabq report); "below" = the whole interval lies below the other's. A lever is kept if its final

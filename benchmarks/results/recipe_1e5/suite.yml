@@ -13,7 +13,10 @@
 #                HalfCheetah-v4 fell (2918 against 5039, chapter3_ablations_1e5); 0.02 is the RL Zoo's tuned tau of
 #                SAC on BipedalWalker-v3, a step towards the former that keeps a target network
 #    Thesis's runs on the three screen environments are those of chapter3_ablations_1e5's TD2-GN (the same command;
-#    copied by benchmarks/tools/reuse_runs.py, which records where each came from in its run.json).
+#    copied by benchmarks/tools/reuse_runs.py, which records where each came from in its run.json). Those of
+#    cheetah-run and BipedalWalker-v3 train bitwise as 54a87e6 does; those of HalfCheetah-v4 (mujoco_1e5's, trained
+#    before b077860) do not (benchmarks/tools/same_training.py c29b66b:td2gn 54a87e6:td2gn: 18 of 18 tensors differ):
+#    the same configuration, other arithmetic.
 #
 # 2. Rule, fixed before the first run. "Interval" = the 95% stratified-bootstrap interval of the final-score IQM over
 #    the 3 seeds (sb3-stabq report); "below" = the whole interval lies below the other's. A lever is kept if its final
@@ -40,7 +43,8 @@
 # issue 34 item 2); until then it was td2gn, which trained the same (benchmarks/tools/same_training.py, bitwise).
 #
 # Checkpoints every 1e4 steps: a CrossQ run outlasts a work session. Labels are trained in the order
-# screen -> TD3, SAC -> Chosen -> CrossQ (`sb3-stabq bench ... --labels`), so that the screen is read first.
+# screen -> Chosen, Thesis, TD3, SAC -> the rest of Noise0.1 -> CrossQ (`sb3-stabq bench ... --labels`), so that the
+# screen is read first and the confirmation comes before the longest runs.
 name: recipe_1e5
 envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3, Walker2d-v4]
 seeds: 3
@@ -63,6 +67,14 @@ algorithms:
     algo: td2gn_thesis
     envs: [HalfCheetah-v4, dm_control/cheetah-run-v0, BipedalWalker-v3]
     hyperparams: {tau: 0.02}
+  # Added when the screen was read, by rule 2 alone: ActorGN, LR1e-3 and Tau0.02 kept, Noise0.1 not (claims.md).
+  # Their hyperparameters merged; the package's defaults since (`--algo td2gn` trains the same).
+  Chosen:
+    algo: td2gn_thesis
+    hyperparams:
+      learning_rate: 0.001
+      tau: 0.02
+      policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')"
   TD3:
     algo: td3
     env_hyperparams:
@@ -98,7 +110,7 @@ algorithms:
         env_wrapper: sb3_stabq.envs.dmc.FlattenFloat32Observation
 # Rule 2 as data, applied by `sb3-stabq report` (claims.md; sb3_stabq/bench/verdicts.py), written before the screen
 # was read (4 of its 36 runs had finished). "higher": the intervals overlap and the lever's IQM is the higher one.
-# Chosen's claims (the targets of 3.) are added with Chosen.
+# Chosen's claims (the targets of 3.) were added with Chosen, before any of its runs.
 claims:
   - title: "keep ActorGN: its IQM above Thesis's on at least 2 of the 3 screen environments, its interval below on none"
     compare: [ActorGN, Thesis]
@@ -120,6 +132,22 @@ claims:
     envs: *screen
     verdicts: *keep
     over_envs: {at_least: 2}
+  - title: "Chosen not below TD3 on any of the 4 environments"
+    compare: [Chosen, TD3]
+    verdicts: &not-below {above: held, overlap: held, below: did not hold}
+    over_envs: all
+  - title: "Chosen above Thesis (its IQM above and its interval not below) on at least 2 of the 4 environments"
+    compare: [Chosen, Thesis]
+    verdicts: {above: held, higher: held, lower: not shown, below: not shown}
+    over_envs: {at_least: 2}
+  - title: "stretch: Chosen's interval not below CrossQ's wherever CrossQ ran"
+    compare: [Chosen, CrossQ]
+    verdicts: *not-below
+    over_envs: all
+  - title: "Reported, no target: Chosen against SAC"
+    compare: [Chosen, SAC]
+    verdicts: none
 figures:
   - {file: screen.png, curves: [Thesis, ActorGN, LR1e-3, Noise0.1, Tau0.02], title: "the screen: one lever at a time"}
   - {file: contenders.png, curves: [Thesis, TD3, SAC, CrossQ], title: "TD2GN's thesis configuration and the contenders"}
+  - {file: chosen.png, curves: [Chosen, Thesis, TD3, SAC, CrossQ], title: "Chosen (the package's defaults) and the contenders"}
