@@ -54,11 +54,12 @@ from sb3_stabq.bench.runner import (
     zoo_hyperparams_entry,
 )
 from sb3_stabq.bench.suite import DEFAULT_CHECKPOINT_FREQ, Run, Suite
+from sb3_stabq.zoo import THESIS_OF
 from sb3_stabq.zoo.study import zoo_storage
 
 TABLE_3_1_GRID = (0.1, 0.2, 0.4, 0.5, 0.6, 0.7, 0.9, 0.99)
 ALPHA_LOW, ALPHA_HIGH = 0.001, 0.999  # the search space of alpha; the grid must lie in it
-TUNED_ALGOS = ("aql", "td2gn", "aql_thesis", "td2gn_thesis")
+TUNED_ALGOS = ("aql", "td2gn", *THESIS_OF)
 HEARTBEAT_INTERVAL_S, MAX_RETRY, SQLITE_LOCK_TIMEOUT_S = 30, 3, 60.0
 POLL_S = 2.0
 # what Optuna says when a trial of this worker was failed by another one (as stale) while it trained

@@ -12,6 +12,8 @@ from typing import Any
 import optuna
 from rl_zoo3.hyperparams_opt import convert_offpolicy_params, sample_her_params
 
+from sb3_stabq.zoo import THESIS_OF
+
 # The zoo's names: small [64, 64], medium [256, 256], big [400, 300], large [256, 256, 256] (any width works:
 # GroupNorm picks each layer's groups, see sb3_stabq.networks.layers.group_count).
 NET_ARCHS = ["small", "medium", "big", "large"]
@@ -73,11 +75,6 @@ def sample_saclite_params(trial: optuna.Trial, n_actions: int, n_envs: int, addi
     return _finish(trial, params, additional_args)
 
 
-SAMPLERS = {
-    "td2gn": sample_td2gn_params,
-    "aql": sample_aql_params,
-    "saclite": sample_saclite_params,
-    "td2gn_thesis": sample_td2gn_params,
-    "aql_thesis": sample_aql_params,
-}
+SAMPLERS = {"td2gn": sample_td2gn_params, "aql": sample_aql_params, "saclite": sample_saclite_params}
+SAMPLERS.update({thesis: SAMPLERS[algo] for thesis, algo in THESIS_OF.items()})  # the same search spaces
 CONVERTERS = dict.fromkeys(SAMPLERS, convert_stabq_params)
