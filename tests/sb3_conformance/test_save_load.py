@@ -797,7 +797,8 @@ def test_save_load_backward_compatible(tmp_path, model_class):
     assert model.lr_schedule.value_schedule(0) == 0.001
 
 
-# sb3_stabq: PPO -> our algorithms; PPO's clip_range (0.2) -> the learning rate schedule (3e-4)
+# sb3_stabq: PPO -> our algorithms; PPO's clip_range (0.2) -> the learning rate schedule, whose default is each
+# algorithm's own (SB3's 3e-4 for SACLite and the *Thesis classes, 1e-3 for TD2GN and AQL)
 @pytest.mark.parametrize("model_class", ALL_ALGOS)
 def test_save_load_clip_range_portable(tmp_path, model_class):
     """
@@ -812,11 +813,13 @@ def test_save_load_clip_range_portable(tmp_path, model_class):
 
     model = model_class("MlpPolicy", env, learning_starts=SB3_LEARNING_STARTS)
     model.learn(total_timesteps=128)
+    default_learning_rate = model.learning_rate
+    assert isinstance(default_learning_rate, float)
 
     # Make sure that classes are used not lambdas by default
     assert isinstance(model.lr_schedule, FloatSchedule)
     assert isinstance(model.lr_schedule.value_schedule, ConstantSchedule)
-    assert model.lr_schedule.value_schedule.val == 3e-4
+    assert model.lr_schedule.value_schedule.val == default_learning_rate
 
     model.save(tmp_path / "test_schedule_safe.zip")
 
@@ -825,7 +828,7 @@ def test_save_load_clip_range_portable(tmp_path, model_class):
     # Check that the model is loaded correctly
     assert isinstance(model.lr_schedule, FloatSchedule)
     assert isinstance(model.lr_schedule.value_schedule, ConstantSchedule)
-    assert model.lr_schedule.value_schedule.val == 3e-4
+    assert model.lr_schedule.value_schedule.val == default_learning_rate
 
 
 # sb3_stabq: PPO -> our algorithms
