@@ -88,10 +88,23 @@ class _CountTrainLogs(BaseCallback):
 
 @pytest.mark.parametrize("algo", ["td2gn", "saclite"])
 def test_compiled_model_saves_loads_and_keeps_training(algo, tmp_path):
+    """The loaded model, a second model of the process, compiles a graph of its own. torch.compile keeps graphs and
+    guards on the code object it compiles: with one ``_gradient_step`` shared by every model of a process, each new
+    model (an Optuna trial, a loaded model) added an entry, and past Dynamo's recompile limit (8; 1 here) the next
+    ones trained eagerly, with a warning, at about half the speed."""
+    from torch._dynamo.utils import counters
+
+    with th._dynamo.config.patch(recompile_limit=1):
+        _compiled_model_saves_loads_and_keeps_training(algo, tmp_path, counters["stats"])
+
+
+def _compiled_model_saves_loads_and_keeps_training(algo, tmp_path, dynamo_stats):
+    graphs = dynamo_stats["unique_graphs"]
     model = _model(algo, True)
     callback = _CountTrainLogs()
     model.learn(120, callback=callback)
     assert callback.rollouts == 120 and model._compiled_step is not None
+    assert dynamo_stats["unique_graphs"] == graphs + 1
     obs = np.random.default_rng(0).uniform(-1, 1, (8, 3)).astype(np.float32)
     actions, _ = model.predict(obs, deterministic=True)
     model.save(tmp_path / "model")
@@ -101,6 +114,7 @@ def test_compiled_model_saves_loads_and_keeps_training(algo, tmp_path):
     loaded.set_env(gym.make("Pendulum-v1"))
     before = [p.clone() for p in loaded.critic.parameters()]
     loaded.learn(60, reset_num_timesteps=False)  # the loaded optimizer state is the one the compiled step updates
+    assert dynamo_stats["unique_graphs"] == graphs + 2, "the loaded model trained without a compiled graph"
     assert any(not th.equal(b, p) for b, p in zip(before, loaded.critic.parameters(), strict=True))
     assert all(th.isfinite(p).all() for p in loaded.policy.parameters())
     state = loaded.critic.optimizer.state[next(iter(loaded.critic.parameters()))]

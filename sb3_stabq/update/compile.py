@@ -15,6 +15,7 @@ temporary folder), so the second process with the same shapes compiles in a frac
 from __future__ import annotations
 
 import functools
+import types
 from collections.abc import Callable
 from typing import Any, Literal, TypeVar
 
@@ -54,6 +55,24 @@ def check_compile_update(compile_update: Any, device: th.device) -> None:
         )
 
 
+def _with_own_code(step: F) -> F:
+    """
+    ``step`` (a bound method) on a copy of its function's code object. Dynamo keeps compiled graphs and their guards
+    on the code object: every model of a process would add an entry to the one cache of ``_gradient_step`` (an Optuna
+    trial, a loaded model, also after they are gone), and past ``recompile_limit`` (8) the next model would train
+    eagerly. With its own code, a model's graph lives and dies with it.
+    """
+    if not isinstance(step, types.MethodType):
+        return step
+    function = step.__func__
+    own = types.FunctionType(
+        function.__code__.replace(), function.__globals__, function.__name__, function.__defaults__, function.__closure__
+    )
+    own.__kwdefaults__ = function.__kwdefaults__
+    own.__qualname__ = function.__qualname__
+    return types.MethodType(own, step.__self__)  # type: ignore[return-value]
+
+
 def compile_gradient_step(step: F, cuda_graphs: bool, cpp_wrapper: bool = False) -> F:
     """
     ``step`` compiled with ``torch.compile`` (see the module docstring), with CUDA-graph capture if
@@ -62,6 +81,7 @@ def compile_gradient_step(step: F, cuda_graphs: bool, cpp_wrapper: bool = False)
     instead of Python (for a CPU model: 4-7% faster per update and no slower to compile, measured by
     ``benchmarks/measure/update_levers.py``).
     """
+    step = _with_own_code(step)
     options: dict[str, Any] = {"fallback_random": True}
     if cuda_graphs:
         options["triton.cudagraphs"] = True
