@@ -11,9 +11,10 @@ from sb3_stabq import AQL, TD2GN, SACLite, TD2GNThesis
 
 # 4000 updates after the 1000 random steps; `pytest -m learning -rP` prints what each check scored: td2gn -133.5 and
 # aql-0.6 -133.2 (the defaults of recipe_1e5: lr 1e-3, tau 0.02, a GroupNorm actor); with the thesis' configuration
-# (before that change) td2gn -134.7, aql-0.6 -134.5 and the no-target-network variant -135.7. At the new defaults
-# that variant scored -1534.7: a GroupNorm actor without a target network (also -1534.7 at lr 3e-4; -138.3 with
-# actor_norm=None; docs/modules/td2gn.md, Notes), so the check is the thesis' noTN of fig. 3.4; saclite -135.8,
+# (before that change) td2gn -134.7, aql-0.6 -134.5 and the no-target-network variant -135.7. Without a target network
+# Pendulum at this budget fails on some seed in every configuration (benchmarks/results/no_target_network_actor.md:
+# the GroupNorm actor on seeds 0 and 1, TD2GNThesis on seed 2); the check is the thesis' noTN of fig. 3.4 on seed 0,
+# the seed of every check here; saclite -135.8,
 # saclite-cnf -135.7, saclite-vql -138.2. 5k costs 4/7 of 8k's updates.
 PENDULUM_STEPS = 5_000
 PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
