@@ -91,7 +91,7 @@ def test_compiled_model_saves_loads_and_keeps_training(algo, tmp_path):
     """The loaded model, a second model of the process, compiles a graph of its own. torch.compile keeps graphs and
     guards on the code object it compiles: with one ``_gradient_step`` shared by every model of a process, each new
     model (an Optuna trial, a loaded model) added an entry, and past Dynamo's recompile limit (8; 1 here) the next
-    ones trained eagerly, with a warning, at about half the speed."""
+    ones trained eagerly, with a warning."""
     from torch._dynamo.utils import counters
 
     with th._dynamo.config.patch(recompile_limit=1):

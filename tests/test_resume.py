@@ -110,7 +110,7 @@ def test_a_run_resumed_after_a_crash_equals_the_uninterrupted_run(tmp_path):
     assert progress[columns].equals(whole_progress[columns])
 
 
-@pytest.mark.integration  # an end-to-end run, crashed and resumed: 3 x 3000 dm_control steps (1.5 min)
+@pytest.mark.integration  # an end-to-end run, crashed and resumed: 3 x 3000 dm_control steps (45 s alone)
 def test_a_dm_control_run_resumes_number_for_number(tmp_path):
     """dm_control's environments (through shimmy) give a legacy ``RandomState`` as their ``np_random``; their
     resets and evaluations continue from it as from a Generator."""

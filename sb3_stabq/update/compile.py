@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 import types
 from collections.abc import Callable
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal, TypeVar, cast
 
 import torch as th
 
@@ -62,15 +62,14 @@ def _with_own_code(step: F) -> F:
     trial, a loaded model, also after they are gone), and past ``recompile_limit`` (8) the next model would train
     eagerly. With its own code, a model's graph lives and dies with it.
     """
-    if not isinstance(step, types.MethodType):
-        return step
-    function = step.__func__
+    method = cast(types.MethodType, step)
+    function = method.__func__
     own = types.FunctionType(
         function.__code__.replace(), function.__globals__, function.__name__, function.__defaults__, function.__closure__
     )
     own.__kwdefaults__ = function.__kwdefaults__
     own.__qualname__ = function.__qualname__
-    return types.MethodType(own, step.__self__)  # type: ignore[return-value]
+    return cast(F, types.MethodType(own, method.__self__))
 
 
 def compile_gradient_step(step: F, cuda_graphs: bool, cpp_wrapper: bool = False) -> F:
