@@ -105,7 +105,16 @@ def test_compare_reads_interval_relations_per_environment_and_over_them(tmp_path
             "verdicts": {"above": "held", "higher": "held", "lower": "cannot tell", "below": "did not hold"},
         }
     )
+    claims.append(
+        {
+            "title": "A's IQM lies within B's interval",
+            "compare": [{"label": "A", "point": True}, "B"],
+            "verdicts": {"above": "did not hold", "overlap": "held", "below": "did not hold"},
+        }
+    )
     read = verdicts(results_folder(tmp_path, claims, scores))
+    # A's IQM is above B's whole interval on the first environment, below it on the second, within it (30) on the third
+    assert read["A's IQM lies within B's interval"][1] == {ENVS[0]: REFUTED, ENVS[1]: REFUTED, ENVS[2]: HELD}
     assert read["A beats B"] == (UNDECIDED, {ENVS[0]: HELD, ENVS[1]: REFUTED, ENVS[2]: UNDECIDED})
     assert read["A's IQM is higher and its interval not below"][1] == {ENVS[0]: REFUTED, ENVS[1]: HELD, ENVS[2]: HELD}
     assert read["A is never below B"][0] == REFUTED
@@ -162,6 +171,7 @@ def test_figures_are_drawn_into_the_folder(tmp_path):
         ([{"title": "x", "compare": ["A", "B"], "verdicts": {"above": "held"}}], "must map each of"),
         ([{"title": "x", "compare": ["A", {"label": "B", "at": "middle"}]}], "'at' is final, first or a number"),
         ([{"title": "x", "compare": ["A", {"grid": "g.db"}]}], "names its Optuna study"),
+        ([{"title": "x", "compare": ["A", {"value": 1.0, "point": True}]}], "'point' is true or false, and only for a label"),
         ([{"title": "x", "compare": ["A", "B"], "envs": ["Humanoid-v4"]}], "'envs' must be a non-empty list"),
         (
             [{"title": "x", "retains_positive": ["A"], "verdicts": {"above": "a", "overlap": "b", "below": "c"}}],

@@ -111,14 +111,17 @@ class Evidence:
         if operand.grid is not None:
             return self.grid(operand).get(self._grid_alpha(operand))
         scores = self.scores(operand, env)
-        return None if scores is None else iqm_interval(scores)
+        if scores is None:
+            return None
+        estimate = iqm_interval(scores)
+        return (estimate[0],) * 3 if operand.point else estimate
 
     def name(self, operand: Operand, env: str) -> str:
         if operand.name is not None:
             return operand.name
         if operand.grid is not None:
             return f"alpha {self._grid_alpha(operand):g} of the grid"
-        text = str(operand.label) + (f" ({operand.suite})" if operand.suite else "")
+        text = str(operand.label) + (f" ({operand.suite})" if operand.suite else "") + ("'s IQM" if operand.point else "")
         if operand.at == "first":
             entry = self._curves_of(operand).get((str(operand.label), env))
             text += " at its first evaluation" + (f" ({int(entry.timesteps[0])} steps)" if entry is not None else "")

@@ -23,6 +23,8 @@ An operand of ``compare`` is a label of this suite (its final evaluation) or a m
 
 - ``{label: L, at: first}`` (or ``at: <step>``): the seeds' scores at the first evaluation, or at that step;
 - ``{label: L, suite: other_suite}``: a label of another results folder beside this one (``benchmarks/results/``);
+- ``{label: L, point: true}``: the label's IQM alone, without its interval, so that the relation says whether the
+  point lies within the other operand's interval (``overlap``) or outside it;
 - ``{grid: tune_alpha_x/study.db, study: name, alpha: best}``: an alpha of an ``sb3-stabq tune-alpha`` study beside
   this folder (``best``: the alpha of the highest IQM);
 - ``{name: "RL Zoo TD3", value: 9655.7, interval: [low, high]}``: a number written down before the runs (without
@@ -60,7 +62,7 @@ HELD, REFUTED, UNDECIDED = "held", "did not hold", "cannot tell"
 INCOMPLETE = "not all environments finished"
 CLAIM_KINDS = ("compare", "retains_positive", "each_fails_to_retain", "lowest_spread")
 CLAIM_KEYS = {"title", *CLAIM_KINDS, "verdicts", "env_verdicts", "envs", "over_envs", "beside"}
-OPERAND_KEYS = {"label", "at", "suite", "grid", "study", "alpha", "name", "value", "interval"}
+OPERAND_KEYS = {"label", "at", "suite", "point", "grid", "study", "alpha", "name", "value", "interval"}
 FIGURE_KINDS = ("curves", "seeds", "logged")
 FIGURE_KEYS = {"file", *FIGURE_KINDS, "title", "labels", "hlines", "ylim", "table", "at"}
 
@@ -76,6 +78,7 @@ class Operand:
     label: str | None = None
     at: str | int = "final"
     suite: str | None = None
+    point: bool = False
     grid: str | None = None
     study: str | None = None
     alpha: float | str = "best"
@@ -172,9 +175,11 @@ def parse_operand(value: Any, where: str, labels: set[str]) -> Operand:
         if not (isinstance(interval, list) and len(interval) == 2 and all(isinstance(v, (int, float)) for v in interval)):
             raise ClaimError(f"{where}: 'interval' must be [low, high], got {interval!r}")
         interval = (float(interval[0]), float(interval[1]))
+    if not isinstance(value.get("point", False), bool) or (value.get("point") and "label" not in value):
+        raise ClaimError(f"{where}: 'point' is true or false, and only for a label operand, got {value!r}")
     if "value" in value and not isinstance(value["value"], (int, float)):
         raise ClaimError(f"{where}: 'value' must be a number, got {value['value']!r}")
-    fields = {key: value[key] for key in ("label", "suite", "grid", "study", "alpha", "name") if key in value}
+    fields = {key: value[key] for key in ("label", "suite", "point", "grid", "study", "alpha", "name") if key in value}
     return Operand(**fields, at=at, value=None if "value" not in value else float(value["value"]), interval=interval)
 
 
