@@ -1,13 +1,13 @@
 """Copy finished runs of one suite into another suite's results folder, where both suites run the same command.
 
     python benchmarks/tools/reuse_runs.py SOURCE_SUITE.yml SOURCE_RESULTS SOURCE_LABEL TARGET_SUITE.yml TARGET_RESULTS \
-        TARGET_LABEL --env ENV
+        TARGET_LABEL --env ENV [--seeds 0 1]
 
 Each seed's run folder and log are copied; its ``run.json`` keeps the original record and adds ``reused_from``
 (the source folder and label; for a run trained before runs recorded their commit, ``committed_in``: the commit that
 added its record). The two runs must be the same training: the same zoo algorithm, hyperparameter
 overrides, budget and evaluation, which is checked. The target runner then links the copies for the zoo's plots
-and skips them as finished.
+and skips them as finished. ``--seeds`` copies only those seeds (the rest may still be training in the source).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import argparse
 import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 from sb3_stabq.bench.runner import DONE_FILE, prepare_results
@@ -55,11 +56,12 @@ def main() -> None:
     for name in ("source_suite", "source_results", "source_label", "target_suite", "target_results", "target_label"):
         parser.add_argument(name)
     parser.add_argument("--env", required=True)
+    parser.add_argument("--seeds", type=int, nargs="+", default=None, help="only these seeds (default: all)")
     args = parser.parse_args()
     source, target = load_suite(args.source_suite), load_suite(args.target_suite)
     _same_training(source, target, args.source_label, args.target_label, args.env)
-    prepare_results(target, args.target_results, ["reuse_runs.py", *vars(args).values()])
-    for seed in sorted(set(source.seeds) & set(target.seeds)):
+    prepare_results(target, args.target_results, ["benchmarks/tools/reuse_runs.py", *sys.argv[1:]])
+    for seed in sorted(set(source.seeds) & set(target.seeds) & set(args.seeds or source.seeds)):
         algo, hyperparams = source.algorithms[args.source_label][0], source.hyperparams_of(args.source_label, args.env)
         old = Run(args.source_label, algo, args.env, seed, hyperparams).directory(args.source_results)
         new = Run(args.target_label, algo, args.env, seed, hyperparams).directory(args.target_results)
