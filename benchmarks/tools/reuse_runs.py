@@ -60,13 +60,20 @@ def main() -> None:
     args = parser.parse_args()
     source, target = load_suite(args.source_suite), load_suite(args.target_suite)
     _same_training(source, target, args.source_label, args.target_label, args.env)
+    algo, hyperparams = source.algorithms[args.source_label][0], source.hyperparams_of(args.source_label, args.env)
+    pairs = [
+        (
+            seed,
+            Run(args.source_label, algo, args.env, seed, hyperparams).directory(args.source_results),
+            Run(args.target_label, algo, args.env, seed, hyperparams).directory(args.target_results),
+        )
+        for seed in sorted(set(source.seeds) & set(target.seeds) & set(args.seeds or source.seeds))
+    ]
+    unfinished = [str(old) for _, old, _ in pairs if not (old / DONE_FILE).exists()]
+    if unfinished:  # before the target folder records the command
+        raise SystemExit(f"not finished runs, nothing copied: {', '.join(unfinished)}")
     prepare_results(target, args.target_results, ["benchmarks/tools/reuse_runs.py", *sys.argv[1:]])
-    for seed in sorted(set(source.seeds) & set(target.seeds) & set(args.seeds or source.seeds)):
-        algo, hyperparams = source.algorithms[args.source_label][0], source.hyperparams_of(args.source_label, args.env)
-        old = Run(args.source_label, algo, args.env, seed, hyperparams).directory(args.source_results)
-        new = Run(args.target_label, algo, args.env, seed, hyperparams).directory(args.target_results)
-        if not (old / DONE_FILE).exists():
-            raise SystemExit(f"{old} is not a finished run")
+    for seed, old, new in pairs:
         if (new / DONE_FILE).exists():
             print(f"kept    {new}: already finished")
             continue
