@@ -5,7 +5,7 @@ stay float32; ``"auto"`` is ``"bf16"`` where the hardware multiplies bfloat16 na
 a CPU with AVX512-BF16 or AMX), ``"fp32"`` elsewhere.
 
 A CPU without native bfloat16 emulates it: ``"bf16"`` still runs there, with a warning, because it is much slower
-(one eager TD2GN step took 10x its float32 time on this project's AVX2 AMD EPYC, ``benchmarks/results/bf16_update.md``);
+(one eager TD2GN step took 10x its float32 time on an AVX2-only AMD EPYC, ``benchmarks/results/bf16_update.md``);
 ``"auto"`` picks float32 there.
 """
 
