@@ -5,9 +5,14 @@ it runs the same update functions, and ``tests/test_compiled_update.py`` checks 
 step. ``compile_update="auto"`` (the default) would run these 5k-step ``learn()`` calls eagerly."""
 
 import pytest
+import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_stabq import AQL, TD2GN, SACLite, TD2GNThesis
+from sb3_stabq.update.precision import native_bf16
+
+# where bfloat16 is emulated, its 4000 updates would take about 10x fp32's (benchmarks/results/bf16_update.md)
+NATIVE_BF16 = pytest.mark.skipif(not native_bf16(th.device("cpu")), reason="this CPU has no native bfloat16")
 
 # 4000 updates after the 1000 random steps; `pytest -m learning -rP` prints what each check scored: td2gn -133.5 and
 # aql-0.6 -133.2 (the defaults of recipe_1e5: lr 1e-3, tau 0.02, a GroupNorm actor); with the thesis' configuration
@@ -25,13 +30,14 @@ IMPROVED_ON_RANDOM = -800.0
     ("algo", "kwargs"),
     [
         (TD2GN, {}),
+        pytest.param(TD2GN, {"precision": "bf16"}, marks=NATIVE_BF16),
         (TD2GNThesis, {"tau": 1.0}),
         (AQL, {"asymmetry": 0.6}),
         (SACLite, {}),
         (SACLite, {"policy": "CNFPolicy"}),
         (SACLite, {"policy": "VQLPolicy"}),
     ],
-    ids=["td2gn", "td2gn-thesis-no-target-network", "aql-0.6", "saclite", "saclite-cnf", "saclite-vql"],
+    ids=["td2gn", "td2gn-bf16", "td2gn-thesis-no-target-network", "aql-0.6", "saclite", "saclite-cnf", "saclite-vql"],
 )
 def test_learns_pendulum(algo, kwargs):
     kwargs = {"policy": "MlpPolicy", **kwargs}

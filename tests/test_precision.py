@@ -17,12 +17,12 @@ SMALL = {"net_arch": [64, 64]}
 LOSS_TOLERANCE, LOSS_ABS_TOLERANCE = 0.02, 0.01
 
 
-def _filled(algo, policy_kwargs=None, **kwargs):
+def _filled(algo, policy_kwargs=None, policy="MlpPolicy", **kwargs):
     """A model whose buffer holds 300 random steps of Pendulum-v1, and one fixed batch of them."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # bf16 emulated on a CPU without it
         policy_kwargs = {**SMALL, **(policy_kwargs or {})}
-        model = algo("MlpPolicy", "Pendulum-v1", learning_starts=300, seed=0, policy_kwargs=policy_kwargs, **kwargs)
+        model = algo(policy, "Pendulum-v1", learning_starts=300, seed=0, policy_kwargs=policy_kwargs, **kwargs)
     model.learn(300)
     return model, model.replay_buffer.sample(128)
 
@@ -71,6 +71,32 @@ def test_the_bf16_update_is_within_tolerance_of_fp32_on_a_fixed_batch(algo, kwar
         moved = weight - before[name]
         if reference.norm() > 0:
             assert th.nn.functional.cosine_similarity(moved.flatten(), reference.flatten(), dim=0) > 0.9, name
+
+
+def test_a_saturated_actor_keeps_its_gradient_under_bf16():
+    # In bfloat16, tanh(4) rounds to exactly 1, where its gradient is 0: with the actor's output layer in bf16 a
+    # saturated actor received no gradient and stayed at the bounds (benchmarks/results/bf16_1e5, Pendulum-v1). The
+    # output layers run in float32 (sb3_stabq.networks.layers.float32_output).
+    model, data = _filled(TD2GN)
+    with th.no_grad():
+        model.actor.mu.bias.fill_(4.0)
+        model.actor.mu.weight.zero_()
+    with autocast(CPU, True):
+        actions = model.actor(data.observations)
+    actions.sum().backward()
+    assert (model.actor.mu.bias.grad > 0).all()
+    assert actions.dtype == th.float32 and (actions < 1.0).all()
+
+
+@pytest.mark.parametrize("policy", ["MlpPolicy", "CNFPolicy", "VQLPolicy"])
+def test_every_output_leaves_bf16_autocast_in_float32(policy):
+    # Q-values, actions and log-densities: bf16 would round Q of about 300 to steps of 2, and tanh and the
+    # densities' logs lose their tails
+    model, data = _filled(SACLite, policy=policy)
+    with th.no_grad(), autocast(CPU, True):
+        actions, log_prob = model.actor.action_log_prob(data.observations)
+        q_values = model.critic(data.observations, actions)
+    assert actions.dtype == log_prob.dtype == q_values.dtype == th.float32
 
 
 def test_compiled_and_eager_bf16_updates_agree():

@@ -12,7 +12,7 @@ from typing import Literal
 import torch as th
 from torch import nn
 
-from sb3_stabq.networks.layers import HIDDEN_GAIN, NormType, make_norm
+from sb3_stabq.networks.layers import HIDDEN_GAIN, NormType, float32_output, make_norm
 
 CriticArch = Literal["mlp", "residual"]
 RESIDUAL_WIDTHS = (2048, 1024)
@@ -83,7 +83,7 @@ class EnsembleMLP(nn.Module):
         self.head = EnsembleLinear(n_members, input_dim, 1)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
-        return self.head(self.hidden(x))
+        return float32_output(self.head, self.hidden(x))
 
 
 class EnsembleResidualBlock(nn.Module):
@@ -174,4 +174,4 @@ class EnsembleResidualMLP(nn.Module):
         self.head = EnsembleLinear(n_members, widths[1], 1)
 
     def forward(self, x: th.Tensor) -> th.Tensor:
-        return self.head(self.hidden(x))
+        return float32_output(self.head, self.hidden(x))

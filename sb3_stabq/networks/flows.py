@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch as th
 from torch import nn
 
-from sb3_stabq.networks.layers import normalized_mlp, orthogonal_linear
+from sb3_stabq.networks.layers import float32_output, normalized_mlp, orthogonal_linear
 
 
 class ConditionalAffineCoupling(nn.Module):
@@ -29,7 +29,8 @@ class ConditionalAffineCoupling(nn.Module):
         self.net = nn.Sequential(normalized_mlp(dim + context_dim, hidden), orthogonal_linear(hidden[-1], 2 * dim, gain=1.0))
 
     def _scale_shift(self, kept: th.Tensor, context: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        log_scale, shift = self.net(th.cat([kept, context], dim=-1)).chunk(2, dim=-1)
+        hidden, output = self.net
+        log_scale, shift = float32_output(output, hidden(th.cat([kept, context], dim=-1))).chunk(2, dim=-1)
         return th.tanh(log_scale) * self.transformed, shift * self.transformed
 
     def forward(self, z: th.Tensor, context: th.Tensor) -> tuple[th.Tensor, th.Tensor]:

@@ -84,6 +84,19 @@ class FeatureGroupNorm(nn.Module):
         return f"width={self.width}, n_groups={self.n_groups}, eps={NORM_EPS}, affine=False"
 
 
+def float32_output(layer: nn.Module, x: th.Tensor) -> th.Tensor:
+    """``layer(x)``, computed in float32 also under the bfloat16 autocast of ``precision="bf16"``. For the output
+    layers of every network (Q-values, the actor's pre-tanh action, a Gaussian's mean and log-std, a coupling's
+    scale and shift), whose results feed tanh, log-densities and the TD error. In bfloat16 ``tanh(x)`` rounds to
+    exactly +-1 from ``|x|`` of about 3.5 on, where its gradient is then exactly 0: a saturated actor stopped learning
+    (``benchmarks/results/bf16_1e5``). These layers are a small share of the matrix products. Outside autocast this is
+    ``layer(x)``, the same computation."""
+    if not th.is_autocast_enabled(x.device.type):
+        return layer(x)
+    with th.autocast(x.device.type, enabled=False):
+        return layer(x.float())
+
+
 def make_norm(norm: NormType, width: int, n_groups: int | None = None) -> nn.Module:
     """
     The normalization that follows a hidden Linear layer.

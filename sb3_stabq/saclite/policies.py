@@ -25,7 +25,7 @@ from sb3_stabq.networks.distributions import (
     tanh_log_abs_det_jacobian,
 )
 from sb3_stabq.networks.flows import ConditionalRealNVP
-from sb3_stabq.networks.layers import normalized_mlp, orthogonal_linear
+from sb3_stabq.networks.layers import float32_output, normalized_mlp, orthogonal_linear
 from sb3_stabq.networks.policies import EnsembleCriticPolicy
 
 
@@ -38,7 +38,7 @@ class GaussianHead(nn.Module):
         self.log_std = orthogonal_linear(in_features, dim, gain=1.0)
 
     def forward(self, latent: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        return self.mean(latent), self.log_std(latent).clamp(LOG_STD_MIN, LOG_STD_MAX)
+        return float32_output(self.mean, latent), float32_output(self.log_std, latent).clamp(LOG_STD_MIN, LOG_STD_MAX)
 
 
 def _sample(mean: th.Tensor, log_std: th.Tensor) -> th.Tensor:

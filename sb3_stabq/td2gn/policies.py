@@ -9,7 +9,7 @@ from stable_baselines3.common.torch_layers import CombinedExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs
 
 from sb3_stabq.networks.actors import MlpActorBase
-from sb3_stabq.networks.layers import orthogonal_linear
+from sb3_stabq.networks.layers import float32_output, orthogonal_linear
 from sb3_stabq.networks.policies import EnsembleCriticPolicy
 
 
@@ -28,7 +28,7 @@ class DeterministicActor(MlpActorBase):
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
         """:return: mu(s) in [-1, 1]"""
-        return th.tanh(self.mu(self.latent(self.features(obs))))
+        return th.tanh(float32_output(self.mu, self.latent(self.features(obs))))
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         # Exploration noise is added by the algorithm; the policy itself is deterministic.

@@ -1,8 +1,9 @@
 """``precision``: the floating-point format of the update's matrix products. ``"fp32"`` (the default) computes
 everything in float32; ``"bf16"`` runs the same gradient step under ``torch.autocast(dtype=torch.bfloat16)``, so
-that the matrix products (and only they) take bfloat16 inputs, while the weights, their gradients and Adam's moments
-stay float32; ``"auto"`` is ``"bf16"`` where the hardware multiplies bfloat16 natively (a CUDA GPU that supports it,
-a CPU with AVX512-BF16 or AMX), ``"fp32"`` elsewhere.
+that the matrix products (and only they) take bfloat16 inputs, except those of the networks' output layers
+(``sb3_stabq.networks.layers.float32_output``), while the weights, their gradients and Adam's moments stay
+float32; ``"auto"`` is ``"bf16"`` where the hardware multiplies bfloat16 natively (a CUDA GPU that supports it, a
+CPU with AVX512-BF16 or AMX), ``"fp32"`` elsewhere.
 
 A CPU without native bfloat16 emulates it: ``"bf16"`` still runs there, with a warning, because it is much slower
 (one eager TD2GN step took 10x its float32 time on an AVX2-only AMD EPYC, ``benchmarks/results/bf16_update.md``);
