@@ -1,7 +1,10 @@
 """The native GroupNorm kernel (width 256, groups of 16; sb3_stabq.networks.native) computes what nn.GroupNorm computes,
 forward and backward, and the torch formulation takes over where the kernel does not apply."""
 
+import os
 import platform
+import threading
+import time
 
 import pytest
 import torch as th
@@ -62,3 +65,21 @@ def test_the_compiled_update_keeps_inductors_group_norm():
 
     th.compile(layer, backend=backend)(x)
     assert graphs and not any("group_norm16" in str(node.target) for node in graphs[0].graph.nodes)
+
+
+def test_a_build_lock_left_by_a_killed_process_is_removed_and_a_live_one_waited_for(tmp_path):
+    # torch's load() waits for its build lock without end: a process killed while building (a Ctrl-C, a killed test
+    # run) left one, and every later TD2GN process hung at "Using cpu device"
+    lock = tmp_path / "lock"
+    lock.touch()
+    old = time.time() - native.STALE_LOCK_S - 1
+    os.utime(lock, (old, old))
+    with pytest.warns(RuntimeWarning, match="did not finish"):
+        native.clear_stale_lock(lock)
+    assert not lock.exists()
+    lock.touch()  # a build in progress: waited for until its process releases the lock
+    release = threading.Timer(0.3, lock.unlink)
+    release.start()
+    start = time.monotonic()
+    native.clear_stale_lock(lock, poll_s=0.05)
+    assert not lock.exists() and time.monotonic() - start >= 0.25

@@ -17,6 +17,7 @@ import functools
 import os
 import platform
 import shutil
+import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,9 @@ SOURCE = Path(__file__).with_name("group_norm16.cpp")
 # the time, benchmarks/results/update_levers.md; Inductor fuses less around an opaque call), while the eager update
 # is 12% faster with it.
 IN_COMPILED_UPDATE = False
+# A build takes about 30 s. torch's build lock (a file in the build folder) outlives a process killed while it
+# builds, and every later process would wait for it without end; one older than this is taken as left over.
+STALE_LOCK_S = 300.0
 
 
 def _cpu_has_avx512() -> bool:
@@ -45,7 +49,7 @@ def available() -> bool:
     """Whether the kernel is built and loaded here (built at the first call; a failed build warns once)."""
     if os.environ.get("SB3_STABQ_NATIVE", "1") == "0" or platform.machine() != "x86_64" or not _cpu_has_avx512():
         return False
-    from torch.utils.cpp_extension import load
+    from torch.utils.cpp_extension import _get_build_directory, load
 
     if shutil.which("ninja") is None:  # the ninja wheel's binary, where the environment's bin folder is not on PATH
         try:
@@ -54,6 +58,7 @@ def available() -> bool:
             os.environ["PATH"] = ninja.BIN_DIR + os.pathsep + os.environ.get("PATH", "")
         except ImportError:
             pass
+    clear_stale_lock(Path(_get_build_directory("sb3_stabq_group_norm16", verbose=False)) / "lock")
     try:
         load("sb3_stabq_group_norm16", [str(SOURCE)], extra_cflags=["-O3", "-mavx512f"], is_python_module=False)
     except Exception as error:  # no compiler, no ninja, a failed build: the torch formulation is exact
@@ -68,6 +73,26 @@ def available() -> bool:
     th.library.register_fake("sb3_stabq::group_norm16_backward", _fake_backward)
     th.library.register_autograd("sb3_stabq::group_norm16", _backward, setup_context=_save_outputs)
     return True
+
+
+def clear_stale_lock(lock: Path, max_age_s: float = STALE_LOCK_S, poll_s: float = 1.0) -> None:
+    """Wait while another process builds the kernel (``lock`` exists), and remove a lock older than ``max_age_s``:
+    the leftover of a build whose process was killed, which torch's ``load`` would wait for forever."""
+    while True:
+        try:
+            age = time.time() - lock.stat().st_mtime
+        except FileNotFoundError:
+            return
+        if age > max_age_s:
+            lock.unlink(missing_ok=True)
+            warnings.warn(
+                f"sb3_stabq: removed {lock}, {age:.0f} s old: left by a build of the native GroupNorm kernel that did "
+                "not finish (its process was killed); building again.",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            return
+        time.sleep(poll_s)
 
 
 def applies(width: int, n_groups: int) -> bool:
