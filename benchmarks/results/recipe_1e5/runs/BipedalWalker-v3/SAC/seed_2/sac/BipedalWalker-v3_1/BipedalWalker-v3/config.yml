@@ -1,0 +1,31 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 256
+  - - buffer_size
+    - 300000
+  - - callback
+    - - sb3_stabq.infra.resume.ResumableTraining:
+          checkpoint_freq: 10000
+          save_path: benchmarks/results/recipe_1e5/runs/BipedalWalker-v3/SAC/seed_2/checkpoints
+  - - ent_coef
+    - auto
+  - - gamma
+    - 0.98
+  - - gradient_steps
+    - 64
+  - - learning_rate
+    - 0.00073
+  - - learning_starts
+    - 10000
+  - - n_timesteps
+    - 500000.0
+  - - policy
+    - MlpPolicy
+  - - policy_kwargs
+    - dict(log_std_init=-3, net_arch=[400, 300], use_expln=True)
+  - - tau
+    - 0.02
+  - - train_freq
+    - 64
+  - - use_sde
+    - true
