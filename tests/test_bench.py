@@ -24,10 +24,11 @@ from sb3_stabq.bench.aggregate import (
     load_curves,
     write_report,
 )
-from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, has_checkpoint
+from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, KERNEL_CPU_FLAGS, has_checkpoint
 from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
 from sb3_stabq.cli import main as cli_main
 from sb3_stabq.infra.resume import RESUMABLE_EXIT
+from sb3_stabq.networks import native
 
 VALID = {
     "envs": ["Pendulum-v1"],
@@ -330,11 +331,13 @@ def test_runner_trains_resumes_restarts_and_reports(tmp_path):
     assert json.loads((interrupted.directory(results) / "run.json").read_text())["lost_attempts"] == 1  # on record
     assert all(path.stat().st_mtime_ns == stamps[key] for key, path in done.items() if key != interrupted.key)
     assert len((results / "commands.txt").read_text().splitlines()) == 2
-    machines = json.loads((results / "machine.json").read_text())  # keyed by host and CPU: one entry per machine
+    machines = json.loads((results / "machine.json").read_text())  # keyed by host, CPU and flags: one per machine
     (key, machine), *others = machines.items()
-    assert key == f"{socket.gethostname()}, {machine['cpu']}" and not others
+    assert key.startswith(f"{socket.gethostname()}, {machine['cpu']}, ") and not others
+    assert set(machine["cpu_flags"].split()) <= set(KERNEL_CPU_FLAGS)
+    assert ("avx512f" in machine["cpu_flags"].split()) == native._cpu_has_avx512()  # what picks the GroupNorm kernel
     first_attempt = json.loads((interrupted.directory(results) / ATTEMPTS).read_text().splitlines()[0])
-    assert first_attempt["cpu"] == machine["cpu"]
+    assert (first_attempt["cpu"], first_attempt["cpu_flags"]) == (machine["cpu"], machine["cpu_flags"])
 
     # Shards over the shared folder, and a different suite refused rather than mixed in.
     listed = [

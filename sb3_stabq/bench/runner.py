@@ -3,12 +3,13 @@
 Layout of a results folder::
 
     suite.yml                      the suite it holds (a different suite is refused)
-    commands.txt, machine.json     every invocation (command line, host, date) and each machine (host and CPU)
+    commands.txt, machine.json     every invocation (command line, host, date) and each machine (host, CPU and the
+                                   CPU's kernel-selecting extensions, `cpu_flags`)
     runs/ENV/LABEL/seed_S/         the zoo's log folder: ALGO/ENV_1/evaluations.npz, monitor, config, model
       checkpoints/                 the run's checkpoints (sb3_stabq.infra.resume), deleted once it is finished;
                                    a resumed run continues in the zoo's next folder (ALGO/ENV_2, ...), which then
                                    holds the whole run (evaluations, monitor, best model, final model)
-      attempts.jsonl               one line per start: host and CPU, wall time, exit code, peak memory (RSS)
+      attempts.jsonl               one line per start: host, CPU and `cpu_flags`, wall time, exit code, peak memory
       attempts_lost.jsonl          the attempts of earlier starts whose progress was lost (the run started again
                                    from step 0), kept for the record of the compute they took
     runs/ENV/LABEL/seed_S/run.json written last: the run is finished (never redone)
@@ -271,7 +272,8 @@ def execute(
         if zoo_processes.stopping:
             return {"status": "stopped"}
         start, started = time.time(), datetime.datetime.now().isoformat(timespec="seconds")
-        _record_attempt(run_dir, {"started": started, "host": socket.gethostname(), "cpu": _cpu_name(), **code_version()})
+        started_on = {"host": socket.gethostname(), "cpu": _cpu_name(), "cpu_flags": cpu_flags()}
+        _record_attempt(run_dir, {"started": started, **started_on, **code_version()})
         with open(log_path, "a") as log:
             if restarted:
                 lost = f"; the progress to the checkpoint of step {lost_step} was lost" if lost_step is not None else ""
@@ -362,14 +364,35 @@ def _cpu_name() -> str:
     return platform.processor()
 
 
+# The CPU extensions that decide which kernels a run computes with, not only how fast: AVX2 / AVX-512 (Inductor's
+# vector code, the native GroupNorm kernel of sb3_stabq.networks.native) and native bfloat16 (precision="bf16").
+# Two machines of one CPU name can differ in them (a cloud VM's model name hides the generation).
+KERNEL_CPU_FLAGS = ("avx2", "avx512f", "avx512_bf16", "amx_bf16")
+
+
+def cpu_flags() -> str:
+    """The flags of ``KERNEL_CPU_FLAGS`` this CPU has, space-separated (empty where ``/proc/cpuinfo`` is absent)."""
+    if Path("/proc/cpuinfo").exists():
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("flags"):
+                present = set(line.split(":", 1)[1].split())
+                return " ".join(flag for flag in KERNEL_CPU_FLAGS if flag in present)
+    return ""
+
+
 def machine_description() -> dict[str, Any]:
     import stable_baselines3
     import torch
 
     return {
-        "cpu": _cpu_name(), "cores": os.cpu_count(), "platform": platform.platform(),
+        "cpu": _cpu_name(), "cpu_flags": cpu_flags(), "cores": os.cpu_count(), "platform": platform.platform(),
         "python": platform.python_version(), "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
     }  # fmt: skip
+
+
+def machine_key(description: dict[str, Any]) -> str:
+    """``machine.json``'s key for this host: its name, CPU and CPU flags (one recycled VM name may be several machines)."""
+    return f"{socket.gethostname()}, {description['cpu']}, {description['cpu_flags'] or 'no listed cpu flags'}"
 
 
 def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -> None:
@@ -390,8 +413,7 @@ def prepare_results(suite: Suite, results: str | os.PathLike, argv: list[str]) -
     machines_file = folder / "machine.json"  # one entry per host: shards may run on several machines
     machines = json.loads(machines_file.read_text()) if machines_file.exists() else {}
     description = machine_description()
-    # one entry per machine: hosts of one name (a cluster's, a recycled VM's) may be different machines
-    machines[f"{socket.gethostname()}, {description['cpu']}"] = description
+    machines[machine_key(description)] = description  # entries of earlier files (keyed without flags) stay
     machines_file.write_text(json.dumps(machines, indent=1))
     with open(folder / "commands.txt", "a") as commands:
         stamp = datetime.datetime.now().isoformat(timespec="seconds")
