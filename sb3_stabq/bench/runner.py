@@ -45,6 +45,7 @@ from tqdm import tqdm
 
 from sb3_stabq.bench.suite import Run, Suite, SuiteError, extends, parse_suite
 from sb3_stabq.infra.resume import RESUMABLE_EXIT
+from sb3_stabq.networks.native import cpu_flags
 
 DONE_FILE = "run.json"
 CHECKPOINTS = "checkpoints"
@@ -272,7 +273,7 @@ def execute(
         if zoo_processes.stopping:
             return {"status": "stopped"}
         start, started = time.time(), datetime.datetime.now().isoformat(timespec="seconds")
-        started_on = {"host": socket.gethostname(), "cpu": _cpu_name(), "cpu_flags": cpu_flags()}
+        started_on = {"host": socket.gethostname(), "cpu": _cpu_name(), "cpu_flags": kernel_cpu_flags()}
         _record_attempt(run_dir, {"started": started, **started_on, **code_version()})
         with open(log_path, "a") as log:
             if restarted:
@@ -370,14 +371,9 @@ def _cpu_name() -> str:
 KERNEL_CPU_FLAGS = ("avx2", "avx512f", "avx512_bf16", "amx_bf16")
 
 
-def cpu_flags() -> str:
+def kernel_cpu_flags() -> str:
     """The flags of ``KERNEL_CPU_FLAGS`` this CPU has, space-separated (empty where ``/proc/cpuinfo`` is absent)."""
-    if Path("/proc/cpuinfo").exists():
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("flags"):
-                present = set(line.split(":", 1)[1].split())
-                return " ".join(flag for flag in KERNEL_CPU_FLAGS if flag in present)
-    return ""
+    return " ".join(flag for flag in KERNEL_CPU_FLAGS if flag in cpu_flags())
 
 
 def machine_description() -> dict[str, Any]:
@@ -385,7 +381,7 @@ def machine_description() -> dict[str, Any]:
     import torch
 
     return {
-        "cpu": _cpu_name(), "cpu_flags": cpu_flags(), "cores": os.cpu_count(), "platform": platform.platform(),
+        "cpu": _cpu_name(), "cpu_flags": kernel_cpu_flags(), "cores": os.cpu_count(), "platform": platform.platform(),
         "python": platform.python_version(), "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
     }  # fmt: skip
 

@@ -36,12 +36,19 @@ IN_COMPILED_UPDATE = False
 STALE_LOCK_S = 300.0
 
 
-def _cpu_has_avx512() -> bool:
+@functools.cache
+def cpu_flags() -> frozenset[str]:
+    """The flags of the first CPU in ``/proc/cpuinfo`` (empty where it cannot be read); the benchmark records name
+    those that pick kernels (``sb3_stabq.bench.runner.KERNEL_CPU_FLAGS``)."""
     try:
-        flags = (line for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags"))
-        return any(" avx512f" in line for line in flags)
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
-        return False
+        return frozenset()
+    return next((frozenset(line.split(":", 1)[1].split()) for line in lines if line.startswith("flags")), frozenset())
+
+
+def _cpu_has_avx512() -> bool:
+    return "avx512f" in cpu_flags()
 
 
 @functools.cache
