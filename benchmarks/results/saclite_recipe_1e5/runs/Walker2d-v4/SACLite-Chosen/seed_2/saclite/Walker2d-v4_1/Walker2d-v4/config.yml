@@ -1,0 +1,31 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 256
+  - - buffer_size
+    - 1000000
+  - - callback
+    - - sb3_stabq.infra.resume.ResumableTraining:
+          checkpoint_freq: 10000
+          save_path: benchmarks/results/saclite_recipe_1e5/runs/Walker2d-v4/SACLite-Chosen/seed_2/checkpoints
+  - - ent_coef
+    - auto
+  - - gamma
+    - 0.99
+  - - gradient_steps
+    - 1
+  - - learning_rate
+    - 0.001
+  - - learning_starts
+    - 10000
+  - - n_timesteps
+    - 1000000.0
+  - - policy
+    - MlpPolicy
+  - - policy_kwargs
+    - dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')
+  - - target_entropy
+    - auto
+  - - tau
+    - 0.02
+  - - train_freq
+    - 1
