@@ -19,7 +19,9 @@ NATIVE_BF16 = pytest.mark.skipif(not native_bf16(th.device("cpu")), reason="this
 # (before that change) td2gn -134.7, aql-0.6 -134.5 and the no-target-network variant -135.7. Without a target network
 # Pendulum at this budget fails on some seed in every configuration (benchmarks/results/no_target_network_actor.md:
 # the GroupNorm actor on seeds 0 and 1, TD2GNThesis on seed 2); the check is the thesis' noTN of fig. 3.4 on seed 0,
-# the seed of every check here; saclite -135.8, saclite-cnf -135.7, saclite-vql -138.2. 5k costs 4/7 of 8k's updates.
+# the seed of every check here. SACLite at its defaults (the same levers, saclite_recipe_1e5): saclite -150.1,
+# saclite-cnf -154.0, saclite-vql -141.5; with the thesis' configuration -135.8, -135.7, -138.2. 5k costs 4/7 of 8k's
+# updates.
 PENDULUM_STEPS = 5_000
 PENDULUM_THRESHOLD = -400.0  # a random policy scores about -1200
 IMPROVED_ON_RANDOM = -800.0

@@ -26,7 +26,8 @@ def test_residual_actor_has_the_thesis_widths_and_blocks():
 
 
 def test_residual_block_adds_its_input():
-    actor = SACLite("MlpPolicy", "Pendulum-v1", policy_kwargs=SMALL_BLOCKS).actor
+    # without normalization, so that a bias on the branch's last layer reaches its output unchanged
+    actor = SACLite("MlpPolicy", "Pendulum-v1", policy_kwargs={**SMALL_BLOCKS, "actor_norm": None}).actor
     block = next(m for m in actor.latent.modules() if isinstance(m, EnsembleResidualBlock))
     last = [m for m in block.branch if isinstance(m, EnsembleLinear)][-1]
     x = th.randn(1, 7, 32)

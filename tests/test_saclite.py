@@ -8,7 +8,8 @@ import pytest
 import torch as th
 from envs import ReachTargetEnv
 
-from sb3_stabq import SACLite
+from sb3_stabq import SACLite, SACLiteThesis
+from sb3_stabq.networks.layers import FeatureGroupNorm
 from sb3_stabq.saclite.policies import CNFActor, SquashedGaussianActor, VQLActor
 
 SMALL = dict(learning_starts=50, batch_size=32, buffer_size=2_000, learning_rate=1e-3)
@@ -54,6 +55,43 @@ def _integral_of_density(actor, obs: th.Tensor, action_dim: int) -> float:
     for _ in range(action_dim):
         density = th.trapezoid(density, u, dim=0)
     return float(density)
+
+
+def _has_group_norm(module: th.nn.Module) -> bool:
+    return any(isinstance(m, FeatureGroupNorm) for m in module.modules())
+
+
+@pytest.mark.parametrize("policy", ["MlpPolicy", "CNFPolicy", "VQLPolicy"])
+def test_defaults_are_the_thesis_configuration_with_td2gns_levers(policy):
+    model = SACLite(policy, "Pendulum-v1")
+    assert (model.learning_rate, model.batch_size, model.buffer_size, model.learning_starts) == (1e-3, 256, 1_000_000, 10_000)
+    assert (model.gamma, model.tau, model.ent_coef, model.target_entropy) == (0.99, 0.02, "auto", -1.0)
+    assert model.policy_kwargs == {} and model.policy_defaults == {"actor_norm": "group"}
+    assert model.actor.actor_norm == "group" and _has_group_norm(model.actor) and _has_group_norm(model.critic)
+    assert model.ent_coef_optimizer.param_groups[0]["lr"] == 1e-3
+    # the thesis' configuration (section 3.2), one name away
+    thesis = SACLiteThesis(policy, "Pendulum-v1")
+    assert (thesis.learning_rate, thesis.tau, thesis.policy_defaults) == (3e-4, 0.005, {"actor_norm": None})
+    assert not _has_group_norm(thesis.actor) and _has_group_norm(thesis.critic)
+    given = SACLite(policy, "Pendulum-v1", policy_kwargs=dict(actor_norm=None))
+    assert not _has_group_norm(given.actor)
+
+
+def test_a_model_saved_before_the_defaults_changed_loads_as_it_was_built(tmp_path):
+    # Such a file has no policy_defaults: its actor had the policy's own default (None), not a GroupNorm.
+    old = SACLiteThesis("MlpPolicy", ReachTargetEnv(2), seed=0, **SMALL)
+    del old.policy_defaults
+    old.save(tmp_path / "old")
+    obs = np.random.default_rng(0).uniform(-1, 1, (16, 3)).astype(np.float32)
+    for cls in (SACLite, SACLiteThesis):
+        loaded = cls.load(tmp_path / "old")
+        assert not _has_group_norm(loaded.actor)
+        np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], old.predict(obs, deterministic=True)[0])
+    new = SACLite("MlpPolicy", ReachTargetEnv(2), seed=0, **SMALL)
+    new.save(tmp_path / "new")
+    loaded = SACLiteThesis.load(tmp_path / "new")  # one algorithm: either class loads either file
+    assert _has_group_norm(loaded.actor)
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], new.predict(obs, deterministic=True)[0])
 
 
 @pytest.mark.parametrize("policy", ["MlpPolicy", "CNFPolicy"])

@@ -16,7 +16,7 @@ from in_process import run_main
 from postgres import postgres_server, server_binaries
 from rl_zoo3.cli import main as rl_zoo3_main
 
-from sb3_stabq import TD2GNThesis
+from sb3_stabq import SACLiteThesis, TD2GNThesis
 from sb3_stabq.zoo.__main__ import main as sb3_stabq_zoo_main
 
 BIN = Path(sys.executable).parent
@@ -99,13 +99,14 @@ def test_humanoid_v4_entry_is_found(tmp_path):
 
 
 @pytest.mark.integration
-def test_the_thesis_configuration_trains_under_its_own_name(tmp_path):
-    train("td2gn_thesis", "Pendulum-v1", tmp_path, 300)
-    run = tmp_path / "logs" / "td2gn_thesis" / "Pendulum-v1_1"
+@pytest.mark.parametrize(("algo", "cls"), [("td2gn_thesis", TD2GNThesis), ("saclite_thesis", SACLiteThesis)])
+def test_the_thesis_configuration_trains_under_its_own_name(tmp_path, algo, cls):
+    train(algo, "Pendulum-v1", tmp_path, 300)
+    run = tmp_path / "logs" / algo / "Pendulum-v1_1"
     config = dict(yaml.unsafe_load((run / "Pendulum-v1" / "config.yml").read_text()))
     assert (config["learning_rate"], config["tau"], config["learning_starts"]) == (3e-4, 0.005, 100)
     assert "actor_norm=None" in config["policy_kwargs"]
-    model = TD2GNThesis.load(run / "Pendulum-v1.zip")
+    model = cls.load(run / "Pendulum-v1.zip")
     assert model.lr_schedule(1.0) == 3e-4 and model.actor.actor_norm is None
 
 
@@ -212,14 +213,13 @@ def test_hyperparameter_files_cover_the_thesis_environments():
 
     for algo in ("td2gn", "aql", "saclite"):
         entries = yaml.safe_load(hyperparams_file(algo).read_text())
-        thesis = entries.pop("thesis-defaults")  # the anchor the package's defaults merge (saclite's entries: itself)
+        thesis = entries.pop("thesis-defaults")  # the anchor the package's defaults merge
         assert (thesis["learning_starts"], thesis["batch_size"], thesis["tau"]) == (10000, 256, 0.005)
         assert thesis["learning_rate"] == 3e-4
         assert "actor_norm=None" in thesis["policy_kwargs"]
-        learning_rate, tau, actor_norm = (3e-4, 0.005, "None") if algo == "saclite" else (1e-3, 0.02, "'group'")
-        entries.pop("package-defaults", None)
-        assert all((entry["learning_rate"], entry["tau"]) == (learning_rate, tau) for entry in entries.values())
-        assert all(f"actor_norm={actor_norm}" in entry["policy_kwargs"] for entry in entries.values())
+        entries.pop("package-defaults")
+        assert all((entry["learning_rate"], entry["tau"]) == (1e-3, 0.02) for entry in entries.values())
+        assert all("actor_norm='group'" in entry["policy_kwargs"] for entry in entries.values())
         for env in ("Pendulum-v1", "BipedalWalker-v3", "FetchReach-v4", "Navigation10D-v0", "dm_control/humanoid_CMU-run-v0"):
             assert env in entries, (algo, env)
         for name in ("HalfCheetah", "Hopper", "Walker2d", "Ant", "Humanoid"):
@@ -233,7 +233,7 @@ def test_hyperparameter_files_cover_the_thesis_environments():
 def test_thesis_names_read_the_same_entries_on_the_thesis_configuration():
     from sb3_stabq.zoo import zoo_entries
 
-    for algo in ("td2gn", "aql"):
+    for algo in ("td2gn", "aql", "saclite"):
         package, thesis = zoo_entries(algo), zoo_entries(f"{algo}_thesis")
         assert set(package) == set(thesis) and len(package) > 30
         for env, entry in package.items():

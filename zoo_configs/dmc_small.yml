@@ -10,4 +10,4 @@ algorithms:
   TD2GN: {algo: td2gn_thesis}
   AQL-0.4: {algo: aql_thesis, hyperparams: {asymmetry: 0.4}}
   AQL-0.6: {algo: aql_thesis, hyperparams: {asymmetry: 0.6}}
-  SACLite: {algo: saclite}
+  SACLite: {algo: saclite_thesis}

@@ -1,6 +1,7 @@
 # SACLite (thesis ch. 2, algorithm 2) as the fourth algorithm of mujoco_1e5: the same tasks, budget, evaluation and
 # seeds, so its runs compare with that suite's SAC runs (same machine, same runner). Hyperparameters: its own YAML
 # entry unchanged (`hyperparams/saclite.yml`, the thesis defaults; learning_starts 10000 like the other three).
+# (The thesis' configuration was SACLite's default then; since saclite_recipe_1e5 it is `--algo saclite_thesis`.)
 # 6 runs, about 45 minutes with --jobs 2 here.
 # Claim (thesis section 2.1: SACLite was "presented as an empirically-found successor to the SAC algorithm", removing
 # the critic's entropy term "resulted in more stable training"): SACLite is at least on par with SB3 SAC.
@@ -12,4 +13,4 @@ envs: [HalfCheetah-v4, Hopper-v4]
 seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10}
 algorithms:
-  SACLite: {algo: saclite}
+  SACLite: {algo: saclite_thesis}

@@ -360,8 +360,8 @@ class ResumableTraining(BaseCallback):
             raise ValueError(
                 f"the checkpoint in {checkpoint.path} is of a model built with other arguments than this one "
                 f"({'; '.join(differences)}): resume with the arguments of the interrupted run. (A run started before "
-                "TD2GN's and AQL's defaults changed trained the thesis' configuration: TD2GNThesis / AQLThesis, or "
-                "--algo td2gn_thesis / aql_thesis.)"
+                "TD2GN's, AQL's or SACLite's defaults changed trained the thesis' configuration: TD2GNThesis / "
+                "AQLThesis / SACLiteThesis, or --algo td2gn_thesis / aql_thesis / saclite_thesis.)"
             )
         model.set_parameters(str(checkpoint.path / "model.zip"), exact_match=True, device=model.device)
         for name in MODEL_STATE:

@@ -10,7 +10,7 @@ from sb3_stabq.saclite.policies import (
     SACLitePolicy,
     VQLPolicy,
 )
-from sb3_stabq.saclite.saclite import SACLite
+from sb3_stabq.saclite.saclite import SACLite, SACLiteThesis
 
 __all__ = [
     "CNFPolicy",
@@ -23,5 +23,6 @@ __all__ = [
     "MultiInputVQLPolicy",
     "SACLite",
     "SACLitePolicy",
+    "SACLiteThesis",
     "VQLPolicy",
 ]

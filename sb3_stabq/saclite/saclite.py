@@ -40,11 +40,13 @@ class SACLite(EnsembleCriticAlgorithm):
         (variational), their ``Cnn`` (images) and ``MultiInput`` (Dict) variants (``"CnnPolicy"``,
         ``"CnnCNFPolicy"``, ``"MultiInputPolicy"``, ...), or a :class:`SACLitePolicy` subclass
     :param env: the environment
-    :param learning_rate: Adam learning rate of actor, critic and entropy coefficient
+    :param learning_rate: Adam learning rate of actor, critic and entropy coefficient; 1e-3 by default, the thesis'
+        3e-4 in :class:`SACLiteThesis`
     :param buffer_size: replay buffer size
     :param learning_starts: steps of uniform random actions before learning starts
     :param batch_size: minibatch size
-    :param tau: EMA rate of the target critic; ``1.0`` means no target network, ``0`` a frozen one
+    :param tau: EMA rate of the target critic (0.02 by default, the thesis' 0.005 in :class:`SACLiteThesis`);
+        ``1.0`` means no target network, ``0`` a frozen one
     :param gamma: discount factor
     :param train_freq: update the model every ``train_freq`` steps
     :param gradient_steps: gradient steps after each rollout
@@ -67,7 +69,9 @@ class SACLite(EnsembleCriticAlgorithm):
     :param stats_window_size: episodes averaged for rollout logging
     :param tensorboard_log: tensorboard log folder
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``n_critics``, ``critic_norm``,
-        ``actor_kwargs=dict(n_flow_layers=...)`` or ``dict(latent_dim=...)``, ...)
+        ``actor_norm``, ``actor_kwargs=dict(n_flow_layers=...)`` or ``dict(latent_dim=...)``, ...). ``actor_norm`` is
+        ``"group"`` unless given (GroupNorm after each hidden layer of the actor too; ``None`` in
+        :class:`SACLiteThesis`)
     :param verbose: 0 none, 1 info, 2 debug
     :param seed: random seed
     :param device: ``"cpu"``, ``"cuda"`` or ``"auto"``
@@ -88,16 +92,19 @@ class SACLite(EnsembleCriticAlgorithm):
     }
     policy: SACLitePolicy
     actor: StochasticActor
+    # The levers benchmarks/results/saclite_recipe_1e5 kept (with learning_rate=1e-3 and tau=0.02), TD2GN's:
+    # docs/modules/saclite.md, "Defaults".
+    default_policy_kwargs: ClassVar[dict[str, Any]] = {"actor_norm": "group"}
 
     def __init__(
         self,
         policy: str | type[SACLitePolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = 3e-4,
+        learning_rate: float | Schedule = 1e-3,
         buffer_size: int = 1_000_000,
         learning_starts: int = 10_000,
         batch_size: int = 256,
-        tau: float = 0.005,
+        tau: float = 0.02,
         gamma: float = 0.99,
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
@@ -227,3 +234,19 @@ class SACLite(EnsembleCriticAlgorithm):
         if self.ent_coef_optimizer is not None:
             return [*state_dicts, "ent_coef_optimizer"], ["log_ent_coef"]
         return state_dicts, ["ent_coef_tensor"]
+
+
+class SACLiteThesis(SACLite):
+    """
+    SACLite with the thesis' configuration (section 3.2), which was SACLite's default until the saclite_recipe_1e5
+    suite: learning rate 3e-4, tau 0.005 and an actor without normalization (``actor_norm=None``), where
+    :class:`SACLite` has 1e-3, 0.02 and a GroupNorm actor. Otherwise the same algorithm and model: a file saved by
+    either loads into both. The arguments are :class:`SACLite`'s. In the RL Zoo: ``--algo saclite_thesis``.
+    """
+
+    default_policy_kwargs: ClassVar[dict[str, Any]] = {"actor_norm": None}
+
+    def __init__(
+        self, policy: Any, env: Any, learning_rate: float | Schedule = 3e-4, tau: float = 0.005, **kwargs: Any
+    ) -> None:
+        super().__init__(policy, env, learning_rate=learning_rate, tau=tau, **kwargs)

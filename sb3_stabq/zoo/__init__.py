@@ -14,7 +14,7 @@ from typing import Any
 import yaml
 
 from sb3_stabq.aql import AQL, AQLThesis
-from sb3_stabq.saclite import SACLite
+from sb3_stabq.saclite import SACLite, SACLiteThesis
 from sb3_stabq.td2gn import TD2GN, TD2GNThesis
 
 ZOO_ALGOS: dict[str, Any] = {
@@ -23,10 +23,11 @@ ZOO_ALGOS: dict[str, Any] = {
     "saclite": SACLite,
     "td2gn_thesis": TD2GNThesis,
     "aql_thesis": AQLThesis,
+    "saclite_thesis": SACLiteThesis,
 }
 # `--algo X_thesis`: X's entries with the thesis' configuration as their base (the `thesis` anchor of X.yml in place
 # of the package's `defaults`), read through X_thesis.py in the package's hyperparams folder.
-THESIS_OF: dict[str, str] = {"td2gn_thesis": "td2gn", "aql_thesis": "aql"}
+THESIS_OF: dict[str, str] = {"td2gn_thesis": "td2gn", "aql_thesis": "aql", "saclite_thesis": "saclite"}
 _registered = False
 
 
@@ -51,7 +52,7 @@ def thesis_entries(algo: str) -> dict[str, Any]:
     """
     ``ALGO.yml``'s entries on the thesis' configuration: each entry's merge of the package's defaults
     (``<<: *defaults``) read as a merge of the thesis' (``<<: *thesis``), its own keys kept. These are exactly the
-    entries ``--algo ALGO`` read before the defaults changed (benchmarks/results/recipe_1e5).
+    entries ``--algo ALGO`` read before the defaults changed (benchmarks/results/recipe_1e5, saclite_recipe_1e5).
     """
     text = hyperparams_file(algo).read_text()
     entries: dict[str, Any] = yaml.safe_load(text.replace("<<: *defaults", "<<: *thesis"))
@@ -68,7 +69,7 @@ def zoo_entries(algo: str) -> dict[str, Any]:
 
 def register() -> None:
     """Add TD2GN, AQL and SACLite to the RL Zoo (``rl_zoo3 train/enjoy --algo td2gn|aql|saclite``, and the thesis'
-    configuration as ``td2gn_thesis|aql_thesis``)."""
+    configuration as ``td2gn_thesis|aql_thesis|saclite_thesis``)."""
     global _registered
     if _registered:
         return

@@ -1,8 +1,9 @@
 # Do the levers that became TD2GN's and AQL's defaults help SACLite too (issue 34, item 3)? SACLite shares TD2GN's
 # critics and trails SB3 SAC the same way at 1e5 steps (mujoco_1e5_saclite: 4342 [3869, 4862] against 5218 [4915,
 # 5623] on HalfCheetah-v4). All three kept levers apply to it (none of them is TD2GN's exploration noise):
-#   SACLite          its zoo entries: the thesis' configuration, SACLite's defaults (lr 3e-4, tau 0.005, actor_norm
-#                    None). Trained here on both environments: mujoco_1e5_saclite's HalfCheetah-v4 runs have the same
+#   SACLite          its zoo entries: the thesis' configuration, SACLite's defaults when the suite ran (lr 3e-4, tau
+#                    0.005, actor_norm None; `--algo saclite_thesis` since this suite's rule moved the defaults).
+#                    Trained here on both environments: mujoco_1e5_saclite's HalfCheetah-v4 runs have the same
 #                    command, but their commit (c064684) does not train SACLite bitwise as today's package does
 #                    (benchmarks/tools/same_training.py c064684:saclite ...: all 20 tensors differ), so both labels
 #                    train with the same code
@@ -18,7 +19,7 @@ envs: [HalfCheetah-v4, Walker2d-v4]
 seeds: 3
 budget: {n_timesteps: 100000, eval_freq: 10000, eval_episodes: 10, checkpoint_freq: 10000}
 algorithms:
-  SACLite: {algo: saclite}
+  SACLite: {algo: saclite_thesis}
   SACLite-Chosen:
     algo: saclite
     hyperparams:
