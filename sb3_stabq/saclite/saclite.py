@@ -26,7 +26,7 @@ from sb3_stabq.saclite.policies import (
 )
 from sb3_stabq.update.compile import CompileUpdate
 from sb3_stabq.update.losses import entropy_coef_loss, max_entropy_actor_loss
-from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
+from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy, ThesisConfiguration
 from sb3_stabq.update.precision import Precision
 
 
@@ -236,17 +236,10 @@ class SACLite(EnsembleCriticAlgorithm):
         return state_dicts, ["ent_coef_tensor"]
 
 
-class SACLiteThesis(SACLite):
+class SACLiteThesis(ThesisConfiguration, SACLite):
     """
     SACLite with the thesis' configuration (section 3.2), which was SACLite's default until the saclite_recipe_1e5
     suite: learning rate 3e-4, tau 0.005 and an actor without normalization (``actor_norm=None``), where
     :class:`SACLite` has 1e-3, 0.02 and a GroupNorm actor. Otherwise the same algorithm and model: a file saved by
     either loads into both. The arguments are :class:`SACLite`'s. In the RL Zoo: ``--algo saclite_thesis``.
     """
-
-    default_policy_kwargs: ClassVar[dict[str, Any]] = {"actor_norm": None}
-
-    def __init__(
-        self, policy: Any, env: Any, learning_rate: float | Schedule = 3e-4, tau: float = 0.005, **kwargs: Any
-    ) -> None:
-        super().__init__(policy, env, learning_rate=learning_rate, tau=tau, **kwargs)

@@ -14,7 +14,7 @@ from stable_baselines3.common.type_aliases import DictReplayBufferSamples, GymEn
 from sb3_stabq.td2gn.policies import CnnPolicy, DeterministicActor, MlpPolicy, MultiInputPolicy, TD2GNPolicy
 from sb3_stabq.update.compile import CompileUpdate
 from sb3_stabq.update.losses import actor_q_loss
-from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy
+from sb3_stabq.update.off_policy import EnsembleCriticAlgorithm, NonFinitePolicy, ThesisConfiguration
 from sb3_stabq.update.precision import Precision
 
 
@@ -180,17 +180,10 @@ class TD2GN(EnsembleCriticAlgorithm):
         return {"critic_loss": critic_loss, "actor_loss": actor_loss, "q_mean": q_mean}
 
 
-class TD2GNThesis(TD2GN):
+class TD2GNThesis(ThesisConfiguration, TD2GN):
     """
     TD2GN with the thesis' configuration (section 3.2), which was TD2GN's default until the recipe_1e5 screen:
     learning rate 3e-4, tau 0.005 and an actor without normalization (``actor_norm=None``), where :class:`TD2GN`
     has 1e-3, 0.02 and a GroupNorm actor. Otherwise the same algorithm and model: a file saved by either loads into
     both. The arguments are :class:`TD2GN`'s. In the RL Zoo: ``--algo td2gn_thesis``.
     """
-
-    default_policy_kwargs: ClassVar[dict[str, Any]] = {"actor_norm": None}
-
-    def __init__(
-        self, policy: Any, env: Any, learning_rate: float | Schedule = 3e-4, tau: float = 0.005, **kwargs: Any
-    ) -> None:
-        super().__init__(policy, env, learning_rate=learning_rate, tau=tau, **kwargs)

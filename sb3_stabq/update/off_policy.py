@@ -31,7 +31,7 @@ from gymnasium import spaces
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.save_util import open_path
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples, Schedule
 from stable_baselines3.common.utils import get_parameters_by_name, obs_as_tensor
 
 from sb3_stabq.networks.critics import EnsembleCritic
@@ -290,12 +290,13 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
 
     @classmethod
     def _algorithm_family(cls) -> str:
-        """The package's algorithm this class is (itself, or the one a user's subclass derives from). A ``...Thesis``
-        class is a configuration of its algorithm (other defaults, the same model): their files load into each other."""
+        """The package's algorithm this class is (itself, or the one a user's subclass derives from). A
+        :class:`ThesisConfiguration` (``TD2GNThesis``, ...) is a configuration of its algorithm (other defaults, the same
+        model): their files load into each other."""
         return next(
             klass.__name__
             for klass in cls.__mro__
-            if klass.__module__.startswith("sb3_stabq.") and not klass.__name__.endswith("Thesis")
+            if klass.__module__.startswith("sb3_stabq.") and not issubclass(klass, ThesisConfiguration)
         )
 
     def _algorithm_policy_kwargs(self) -> dict[str, Any]:
@@ -519,3 +520,19 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "actor.optimizer", "critic.optimizer"], ["asymmetry_tensor"]
+
+
+class ThesisConfiguration(EnsembleCriticAlgorithm):
+    """
+    The thesis' configuration (section 3.2) of the algorithm it is mixed into first (``class TD2GNThesis(
+    ThesisConfiguration, TD2GN)``): learning rate 3e-4, tau 0.005 and an actor without normalization
+    (``actor_norm=None``), which were the package's defaults until the recipe_1e5 suites moved them to 1e-3, 0.02 and a
+    GroupNorm actor. Otherwise the same algorithm and model; the arguments are the algorithm's.
+    """
+
+    default_policy_kwargs: ClassVar[dict[str, Any]] = {"actor_norm": None}
+
+    def __init__(
+        self, policy: Any, env: Any, learning_rate: float | Schedule = 3e-4, tau: float = 0.005, **kwargs: Any
+    ) -> None:
+        super().__init__(policy, env, learning_rate=learning_rate, tau=tau, **kwargs)
