@@ -640,3 +640,50 @@ def test_same_training_reports_every_tensor_that_is_not_bitwise_equal():
     assert any(line.startswith("w: largest difference 1.19e-07") for line in lines), lines
     assert "b: shapes (2,) and (3,)" in lines
     assert "only_a: only in the first" in lines and "only_b: only in the second" in lines
+
+
+def test_stage_results_commits_only_the_checkpoint_a_run_resumes_from(tmp_path):
+    """benchmarks/tools/stage_results.py: the records are staged, models and locks are not; of a run's checkpoints
+    only the newest and the buffer chunks it lists are, and the older one a past stop committed leaves the index
+    (on disk the store keeps it); the sizes count what is added and what is removed."""
+    from gymnasium import spaces
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from sb3_stabq.infra.checkpoint import CheckpointStore
+
+    tool = _tool("stage_results")
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    (tmp_path / ".gitignore").write_text("*.zip\n*.lock\nbenchmarks/results/**/checkpoints/\n")
+    run = tmp_path / "benchmarks" / "results" / "suite" / "runs" / "Env" / "Label" / "seed_0"
+    run.mkdir(parents=True)
+    (run / "attempts.jsonl").write_text("{}\n")
+    store, buffer = (
+        CheckpointStore(run / "checkpoints", keep=2),
+        ReplayBuffer(50, spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,))),
+    )
+
+    def checkpoint(step):
+        for _ in range(5):
+            buffer.add(np.ones((1, 3)), np.ones((1, 3)), np.ones((1, 2)), np.ones(1), np.zeros(1), [{}])
+        store.save(step, lambda folder: (folder / "model.zip").write_bytes(bytes(1000 * step)), buffer, 5 * step)
+
+    checkpoint(1)
+    subprocess.run([*git, "add", "-A", "-f", "."], check=True)  # an earlier stop committed step 1
+    subprocess.run([*git, "commit", "-q", "-m", "step 1"], check=True)
+    checkpoint(2)
+    checkpoint(3)  # the store keeps steps 2 and 3 on disk
+    (run / "best_model.zip").write_bytes(b"model")
+    run.with_name("seed_0.lock").write_text("")
+    assert sorted(p.name for p in (run / "checkpoints").glob("step_*")) == ["step_2", "step_3"]
+
+    kept = tool.stage(tmp_path / "benchmarks" / "results" / "suite")
+    index = set(subprocess.run([*git, "ls-files"], capture_output=True, text=True, check=True).stdout.split())
+    prefix = "benchmarks/results/suite/runs/Env/Label/seed_0/"
+    expected = {f"{prefix}checkpoints/step_3/{name}" for name in ("model.zip", "MANIFEST.json")}
+    expected |= {f"{prefix}checkpoints/buffer/{c['file']}" for c in store.latest().manifest["buffer_chunks"]}
+    assert {str(p) for p in kept} == expected
+    assert index == {".gitignore", f"{prefix}attempts.jsonl"} | expected
+    raw = subprocess.run([*git, "diff", "--cached", "--raw", "--no-abbrev"], capture_output=True, text=True).stdout
+    added, removed = tool.added_and_removed(tmp_path, raw)
+    assert added >= 3000 and 1000 <= removed < 2000  # step 3's model is added, step 1's removed

@@ -1,0 +1,100 @@
+"""Stage a results folder for the commit at a work session's stop: its records, and of each unfinished run only the
+checkpoint it resumes from.
+
+    python benchmarks/tools/stage_results.py benchmarks/results/SUITE [--since REV]
+
+First ``git add`` stages the folder as ``.gitignore`` allows: run records, logs, evaluations, Monitor files, and the
+removal of what a run deleted (a finished run's checkpoints); no models, run locks or checkpoints. Then, in each run's
+``checkpoints/`` folder, the newest intact checkpoint (the one a resume reads, ``CheckpointStore.latest``) and the
+replay-buffer chunks its manifest lists are added with force, and every other checkpoint file the index holds (an
+older step, a chunk no longer listed) is taken out of the index. Nothing changes on disk.
+
+It prints what the staged change adds and removes, in bytes, and with ``--since REV`` what the commits since REV add
+and remove as well. A checkpoint counts twice in that sum when one commit adds it and a later one removes it again: a
+run checkpoint committed once, at the stop, costs what the checkpoint weighs (a CrossQ checkpoint about 27 MB, the
+model and its optimizer); one committed at every step of the way costs that many times as much.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+from sb3_stabq.infra.checkpoint import CheckpointStore
+
+NO_BLOB = "0" * 40
+
+
+def _git(root: Path, *args: str, stdin: str | None = None) -> str:
+    done = subprocess.run(["git", "-C", str(root), *args], input=stdin, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"git {' '.join(args)} failed: {done.stderr.strip()}")
+    return done.stdout
+
+
+def checkpoint_files(checkpoints: Path) -> list[Path]:
+    """The files a run resumes from: those of its newest intact checkpoint and the buffer chunks it lists (none if
+    the folder holds no checkpoint). Raises ``CheckpointError`` if it holds checkpoints but none is intact."""
+    latest = CheckpointStore(checkpoints).latest()
+    if latest is None:
+        return []
+    files = sorted(p for p in latest.path.iterdir() if p.is_file())
+    return files + [checkpoints / "buffer" / chunk["file"] for chunk in latest.manifest["buffer_chunks"]]
+
+
+def stage(results: Path) -> list[Path]:
+    """Stage ``results`` (see the module's docstring); the checkpoint files now in the index, relative to the repo."""
+    results = results.resolve()
+    root = Path(_git(results, "rev-parse", "--show-toplevel").strip())
+    _git(root, "add", "--", str(results))
+    kept: list[Path] = []
+    for checkpoints in sorted(p for p in results.rglob("checkpoints") if p.is_dir()):
+        kept += [f.relative_to(root) for f in checkpoint_files(checkpoints)]
+    if kept:
+        _git(root, "add", "--force", "--", *map(str, kept))
+    tracked = _git(root, "ls-files", "-z", "--", str(results)).split("\0")
+    stale = [path for path in tracked if path and "checkpoints" in Path(path).parts and Path(path) not in set(kept)]
+    if stale:
+        _git(root, "rm", "--cached", "--quiet", "--", *stale)
+    return kept
+
+
+def _blob_sizes(root: Path, blobs: set[str]) -> dict[str, int]:
+    blobs = blobs - {NO_BLOB}
+    if not blobs:
+        return {}
+    lines = _git(root, "cat-file", "--batch-check=%(objectname) %(objectsize)", stdin="\n".join(sorted(blobs)) + "\n")
+    return {name: int(size) for name, size in (line.split() for line in lines.splitlines())}
+
+
+def added_and_removed(root: Path, raw: str) -> tuple[int, int]:
+    """The bytes that the changes of ``git ... --raw --no-abbrev`` output add (new contents) and remove (old ones)."""
+    changes = [line.split("\t")[0].split() for line in raw.splitlines() if line.startswith(":")]
+    sizes = _blob_sizes(root, {c[2] for c in changes} | {c[3] for c in changes})
+    return sum(sizes.get(c[3], 0) for c in changes), sum(sizes.get(c[2], 0) for c in changes)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results", type=Path, help="a results folder, e.g. benchmarks/results/recipe_1e5")
+    parser.add_argument("--since", help="also count the commits since this one (e.g. the last one that was pushed)")
+    args = parser.parse_args()
+    if not args.results.is_dir():
+        sys.exit(f"{args.results} is not a folder: name a results folder such as benchmarks/results/recipe_1e5")
+    kept = stage(args.results)
+    root = Path(_git(args.results.resolve(), "rev-parse", "--show-toplevel").strip())
+    print(f"checkpoint files staged: {len(kept)}")
+    added, removed = added_and_removed(root, _git(root, "diff", "--cached", "--raw", "--no-abbrev", "--no-renames"))
+    print(f"staged: {added / 2**20:.1f} MiB added, {removed / 2**20:.1f} MiB removed")
+    if args.since:
+        raw = _git(root, "log", "--raw", "--no-abbrev", "--no-renames", "--format=", f"{args.since}..HEAD")
+        c_added, c_removed = added_and_removed(root, raw)
+        total = added + removed + c_added + c_removed
+        print(f"commits since {args.since}: {c_added / 2**20:.1f} MiB added, {c_removed / 2**20:.1f} MiB removed")
+        print(f"all together, counting both: {total / 2**20:.1f} MiB")
+
+
+if __name__ == "__main__":
+    main()
