@@ -1,28 +1,105 @@
-"""Steps per second of sb3-contrib CrossQ on HalfCheetah-v4, one thread, 300 steps after 150 of warm-up (learning from
-step 100): its defaults (critic [1024, 1024]) against the RL Zoo's MuJoCo entry (critic [2048, 2048], lr 1e-3,
-policy_delay 3). zoo_configs/recipe_1e5.yml chose CrossQ's hyperparameters by these rates (a run must fit in 3 hours
-here). Run on quiet cores:
+"""Steps per second of CrossQ on HalfCheetah-v4, one thread, each measurement in a fresh process: sb3-contrib's
+(PyTorch) at its defaults (critic [1024, 1024]), SBX's (JAX) at its defaults (the same: critic [1024, 1024], lr
+1e-3, policy_delay 3, learning_starts 100, batch 256), and optionally sb3-contrib's with the RL Zoo's MuJoCo entry
+(critic [2048, 2048]). The rounds interleave the contenders; each times ``--steps`` steps after a warm-up of 150
+(learning from step 100, so SBX's compilation is done before the clock starts). zoo_configs/recipe_1e5.yml chose
+CrossQ's hyperparameters by these rates (a run must fit in 3 hours here). Run on quiet cores:
 
-    python benchmarks/measure/crossq_rate.py
+    python benchmarks/measure/crossq_rate.py --output benchmarks/results/crossq_rate.md
 """
 
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
-import torch as th
-from sb3_contrib import CrossQ
+from contenders import ONE_THREAD, machine, write_report
+
+CONTENDERS = {
+    "sb3-contrib": "sb3-contrib CrossQ, defaults (critic [1024, 1024])",
+    "sbx": "SBX CrossQ, defaults (critic [1024, 1024])",
+    "sb3-contrib-zoo": "sb3-contrib CrossQ, the RL Zoo's MuJoCo entry (critic [2048, 2048])",
+}
+WARM_UP = 150
 
 
-def rate(**kwargs) -> float:
-    model = CrossQ("MlpPolicy", "HalfCheetah-v4", learning_starts=100, seed=0, **kwargs)
-    model.learn(150)
-    start = time.time()
-    model.learn(300, reset_num_timesteps=False)
-    return 300 / (time.time() - start)
+def rate(name: str, steps: int) -> float:
+    """Steps per second of contender ``name`` over ``steps`` steps after the warm-up."""
+    if name == "sbx":
+        from sbx import CrossQ
+    else:
+        import torch as th
+        from sb3_contrib import CrossQ
+
+        th.set_num_threads(1)
+    kwargs = {}
+    if name == "sb3-contrib-zoo":
+        kwargs = {"policy_delay": 3, "policy_kwargs": {"net_arch": {"pi": [256, 256], "qf": [2048, 2048]}}}
+    model = CrossQ("MlpPolicy", "HalfCheetah-v4", learning_starts=100, learning_rate=1e-3, seed=0, **kwargs)
+    model.learn(WARM_UP)
+    start = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - start)
+
+
+def cpu_model() -> str:
+    """The CPU's family, model and vector extensions (two CPUs of one name can differ in them)."""
+    fields: dict[str, str] = {}
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        key, _, value = line.partition(":")
+        fields.setdefault(key.strip(), value.strip())
+    vector = [flag for flag in ("avx2", "fma", "avx512f", "avx512_bf16") if flag in fields.get("flags", "").split()]
+    return f"family {fields.get('cpu family')} model {fields.get('model')}, {' '.join(vector)}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--contenders", nargs="+", choices=list(CONTENDERS), default=["sb3-contrib", "sbx"])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--output", type=Path)
+    parser.add_argument("--child", choices=list(CONTENDERS), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps({"rate": rate(args.child, args.steps)}))
+        return
+    rates: dict[str, list[float]] = {name: [] for name in args.contenders}
+    for _ in range(args.rounds):
+        for name in args.contenders:
+            done = subprocess.run(
+                [sys.executable, __file__, "--child", name, "--steps", str(args.steps)],
+                env={**os.environ, **ONE_THREAD},
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            rates[name].append(json.loads(done.stdout.splitlines()[-1])["rate"])
+            print(f"{name}: {rates[name][-1]:.2f} steps/s", file=sys.stderr)
+    base = statistics.median(rates[args.contenders[0]])
+    lines = [
+        "# CrossQ's steps per second on HalfCheetah-v4",
+        "",
+        f"Command: `python benchmarks/measure/crossq_rate.py --contenders {' '.join(args.contenders)} --rounds "
+        f"{args.rounds} --steps {args.steps}`",
+        "",
+        f"Machine: {machine()}; CPU {cpu_model()}. One thread per contender, quiet cores, {args.steps} timed steps "
+        f"after {WARM_UP} of warm-up, {args.rounds} rounds interleaved.",
+        "",
+        f"| contender | steps/s, median (rounds) | h per 1e5 steps | against {args.contenders[0]} |",
+        "|---|---|---|---|",
+    ]
+    for name, measured in rates.items():
+        median = statistics.median(measured)
+        rounds = ", ".join(f"{r:.2f}" for r in measured)
+        lines.append(f"| {CONTENDERS[name]} | {median:.2f} ({rounds}) | {1e5 / median / 3600:.1f} | {median / base:.2f}x |")
+    write_report(lines, args.output)
 
 
 if __name__ == "__main__":
-    th.set_num_threads(1)
-    defaults = rate()
-    print(f"CrossQ defaults (critic [1024, 1024]): {defaults:.1f} steps/s, {1e5 / defaults / 3600:.1f} h per 1e5 steps")
-    zoo = rate(learning_rate=1e-3, policy_delay=3, policy_kwargs={"net_arch": {"pi": [256, 256], "qf": [2048, 2048]}})
-    print(f"CrossQ zoo MuJoCo entry (critic [2048, 2048]): {zoo:.1f} steps/s, {1e5 / zoo / 3600:.1f} h per 1e5 steps")
+    main()
