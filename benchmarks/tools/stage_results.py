@@ -54,8 +54,9 @@ def stage(results: Path) -> list[Path]:
         kept += [f.relative_to(root) for f in checkpoint_files(checkpoints)]
     if kept:
         _git(root, "add", "--force", "--", *map(str, kept))
-    tracked = _git(root, "ls-files", "-z", "--", str(results)).split("\0")
-    stale = [path for path in tracked if path and "checkpoints" in Path(path).parts and Path(path) not in set(kept)]
+    resumed_from = set(kept)
+    tracked = [Path(p) for p in _git(root, "ls-files", "-z", "--", str(results)).split("\0") if p]
+    stale = [str(path) for path in tracked if "checkpoints" in path.parts and path not in resumed_from]
     if stale:
         _git(root, "rm", "--cached", "--quiet", "--", *stale)
     return kept
