@@ -2,7 +2,9 @@
 (PyTorch) at its defaults (critic [1024, 1024]), SBX's (JAX) at its defaults (the same: critic [1024, 1024], lr
 1e-3, policy_delay 3, learning_starts 100, batch 256), and optionally sb3-contrib's with the RL Zoo's MuJoCo entry
 (critic [2048, 2048]). The rounds interleave the contenders; each times ``--steps`` steps after a warm-up of 150
-(learning from step 100, so SBX's compilation is done before the clock starts). zoo_configs/recipe_1e5.yml chose
+(learning from step 100, so SBX's compilation is done before the clock starts). Then the critic's three matrix
+products (batch 512 = observations and next observations together, 1024 x 1024: forward, weight gradient, input
+gradient) in PyTorch and in JAX, one thread, for the FLOP/s behind the rates. zoo_configs/recipe_1e5.yml chose
 CrossQ's hyperparameters by these rates (a run must fit in 3 hours here). Run on quiet cores:
 
     python benchmarks/measure/crossq_rate.py --output benchmarks/results/crossq_rate.md
@@ -48,6 +50,36 @@ def rate(name: str, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def matmul_rates(repeats: int = 20) -> dict[str, tuple[float, float]]:
+    """GFLOP/s of PyTorch and of JAX (jitted), one thread, for the products of a [1024, 1024] critic layer on a batch
+    of 512: forward ``x W^T``, weight gradient ``g^T x``, input gradient ``g W``."""
+    import jax
+    import jax.numpy as jnp
+    import torch as th
+
+    th.set_num_threads(1)
+    x, w, g = (th.randn(*shape) for shape in ((512, 1024), (1024, 1024), (512, 1024)))
+    products = {
+        "forward x W^T": (lambda: th.nn.functional.linear(x, w), jax.jit(lambda a, b: a @ b.T), (x, w)),
+        "weight gradient g^T x": (lambda: g.t() @ x, jax.jit(lambda a, b: a.T @ b), (g, x)),
+        "input gradient g W": (lambda: g @ w, jax.jit(lambda a, b: a @ b), (g, w)),
+    }
+    flops = 2 * 512 * 1024 * 1024
+
+    def gflops(run) -> float:
+        run()
+        start = time.perf_counter()
+        for _ in range(repeats):
+            run()
+        return flops * repeats / (time.perf_counter() - start) / 1e9
+
+    rates = {}
+    for name, (torch_product, jax_product, operands) in products.items():
+        a, b = (jnp.asarray(t.numpy()) for t in operands)
+        rates[name] = (gflops(torch_product), gflops(lambda f=jax_product, a=a, b=b: f(a, b).block_until_ready()))
+    return rates
+
+
 def cpu_model() -> str:
     """The CPU's family, model and vector extensions (two CPUs of one name can differ in them)."""
     fields: dict[str, str] = {}
@@ -64,8 +96,11 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--output", type=Path)
-    parser.add_argument("--child", choices=list(CONTENDERS), help=argparse.SUPPRESS)
+    parser.add_argument("--child", choices=[*CONTENDERS, "matmul"], help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child == "matmul":
+        print(json.dumps(matmul_rates()))
+        return
     if args.child:
         print(json.dumps({"rate": rate(args.child, args.steps)}))
         return
@@ -98,6 +133,22 @@ def main() -> None:
         median = statistics.median(measured)
         rounds = ", ".join(f"{r:.2f}" for r in measured)
         lines.append(f"| {CONTENDERS[name]} | {median:.2f} ({rounds}) | {1e5 / median / 3600:.1f} | {median / base:.2f}x |")
+    done = subprocess.run(
+        [sys.executable, __file__, "--child", "matmul"],
+        env={**os.environ, **ONE_THREAD},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    lines += [
+        "",
+        "The critic's matrix products (batch 512, 1024 x 1024), GFLOP/s, one thread:",
+        "",
+        "| product | PyTorch | JAX |",
+        "|---|---|---|",
+    ]
+    for name, (torch_rate, jax_rate) in json.loads(done.stdout.splitlines()[-1]).items():
+        lines.append(f"| {name} | {torch_rate:.1f} | {jax_rate:.1f} |")
     write_report(lines, args.output)
 
 
