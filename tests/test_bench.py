@@ -644,8 +644,9 @@ def test_same_training_reports_every_tensor_that_is_not_bitwise_equal():
 
 def test_stage_results_commits_only_the_checkpoint_a_run_resumes_from(tmp_path):
     """benchmarks/tools/stage_results.py: the records are staged, models and locks are not; of a run's checkpoints
-    only the newest and the buffer chunks it lists are, and the older one a past stop committed leaves the index
-    (on disk the store keeps it); the sizes count what is added and what is removed."""
+    only the newest and the buffer chunks it lists are, without its copy of the best model, and the older one a past
+    stop committed leaves the index (on disk the store keeps it); a clone of the commit resumes from that checkpoint;
+    the sizes count what is added and what is removed."""
     from gymnasium import spaces
     from stable_baselines3.common.buffers import ReplayBuffer
 
@@ -663,10 +664,14 @@ def test_stage_results_commits_only_the_checkpoint_a_run_resumes_from(tmp_path):
         ReplayBuffer(50, spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,))),
     )
 
+    def write(folder, step):
+        (folder / "model.zip").write_bytes(bytes(1000 * step))
+        (folder / "0_best_model.zip").write_bytes(b"best")
+
     def checkpoint(step):
         for _ in range(5):
             buffer.add(np.ones((1, 3)), np.ones((1, 3)), np.ones((1, 2)), np.ones(1), np.zeros(1), [{}])
-        store.save(step, lambda folder: (folder / "model.zip").write_bytes(bytes(1000 * step)), buffer, 5 * step)
+        store.save(step, lambda folder: write(folder, step), buffer, 5 * step)
 
     checkpoint(1)
     subprocess.run([*git, "add", "-A", "-f", "."], check=True)  # an earlier stop committed step 1
@@ -687,3 +692,13 @@ def test_stage_results_commits_only_the_checkpoint_a_run_resumes_from(tmp_path):
     raw = subprocess.run([*git, "diff", "--cached", "--raw", "--no-abbrev"], capture_output=True, text=True).stdout
     added, removed = tool.added_and_removed(tmp_path, raw)
     assert added >= 3000 and 1000 <= removed < 2000  # step 3's model is added, step 1's removed
+    assert (run / "checkpoints" / "step_3" / "0_best_model.zip").is_file()  # unlisted, not deleted
+
+    subprocess.run([*git, "commit", "-q", "-m", "step 3"], check=True)
+    clone = tmp_path.parent / f"{tmp_path.name}_clone"
+    subprocess.run(["git", "clone", "-q", str(tmp_path), str(clone)], check=True)
+    resumed = CheckpointStore(clone / prefix / "checkpoints").latest()
+    assert resumed is not None and resumed.step == 3 and set(resumed.manifest["files"]) == {"model.zip"}
+    restored = ReplayBuffer(50, spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,)))
+    resumed.restore_buffer(restored)
+    assert restored.pos == 15 and np.array_equal(restored.observations[:15], buffer.observations[:15])

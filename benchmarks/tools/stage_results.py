@@ -1,5 +1,5 @@
 """Stage a results folder for the commit at a work session's stop: its records, and of each unfinished run only the
-checkpoint it resumes from.
+checkpoint it resumes from, without its copy of the best model.
 
     python benchmarks/tools/stage_results.py benchmarks/results/SUITE [--since REV]
 
@@ -7,22 +7,32 @@ First ``git add`` stages the folder as ``.gitignore`` allows: run records, logs,
 removal of what a run deleted (a finished run's checkpoints); no models, run locks or checkpoints. Then, in each run's
 ``checkpoints/`` folder, the newest intact checkpoint (the one a resume reads, ``CheckpointStore.latest``) and the
 replay-buffer chunks its manifest lists are added with force, and every other checkpoint file the index holds (an
-older step, a chunk no longer listed) is taken out of the index. Nothing changes on disk.
+older step, a chunk no longer listed) is taken out of the index.
+
+A checkpoint holds a copy of each EvalCallback's best model (``0_best_model.zip``), which a resume puts back as
+``best_model.zip``. The repository keeps no best model of any run (``*.zip`` is ignored), so that copy is not
+committed: it is taken out of the checkpoint's manifest on disk (the file stays, and a resume here still restores
+it), and a clone resumes the run from the model, buffer and state alone, training as it would have. Its
+``best_model.zip`` then reappears at the next evaluation better than the best so far (whose score the state keeps).
 
 It prints what the staged change adds and removes, in bytes, and with ``--since REV`` what the commits since REV add
 and remove as well. A checkpoint counts twice in that sum when one commit adds it and a later one removes it again: a
 run checkpoint committed once, at the stop, costs what the checkpoint weighs (a CrossQ checkpoint about 27 MB, the
-model and its optimizer); one committed at every step of the way costs that many times as much.
+model with its optimizer; the best model would double it); one committed at every commit of the way costs that many
+times as much.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import subprocess
 import sys
 from pathlib import Path
 
-from sb3_stabq.infra.checkpoint import CheckpointStore
+from sb3_stabq.infra.checkpoint import MANIFEST, Checkpoint, CheckpointStore
+from sb3_stabq.infra.resume import BEST_MODEL
 
 NO_BLOB = "0" * 40
 
@@ -34,13 +44,29 @@ def _git(root: Path, *args: str, stdin: str | None = None) -> str:
     return done.stdout
 
 
+def unlist_best_models(checkpoint: Checkpoint) -> list[str]:
+    """Take the copies of best models out of ``checkpoint``'s manifest (replaced atomically; the files stay on disk);
+    the names taken out."""
+    files = checkpoint.manifest["files"]
+    best = sorted(name for name in files if name.endswith(f"_{BEST_MODEL}"))
+    if best:
+        manifest = {**checkpoint.manifest, "files": {k: v for k, v in files.items() if k not in best}}
+        partial = checkpoint.path / f"{MANIFEST}.partial"
+        partial.write_text(json.dumps(manifest, indent=1))
+        os.replace(partial, checkpoint.path / MANIFEST)
+        checkpoint.manifest = manifest
+    return best
+
+
 def checkpoint_files(checkpoints: Path) -> list[Path]:
-    """The files a run resumes from: those of its newest intact checkpoint and the buffer chunks it lists (none if
-    the folder holds no checkpoint). Raises ``CheckpointError`` if it holds checkpoints but none is intact."""
+    """The files a run resumes from: its newest intact checkpoint's manifest, the files it lists (once the best
+    models are unlisted) and the buffer chunks it lists (none if the folder holds no checkpoint). Raises
+    ``CheckpointError`` if it holds checkpoints but none is intact."""
     latest = CheckpointStore(checkpoints).latest()
     if latest is None:
         return []
-    files = sorted(p for p in latest.path.iterdir() if p.is_file())
+    unlist_best_models(latest)
+    files = [latest.path / MANIFEST] + [latest.path / name for name in sorted(latest.manifest["files"])]
     return files + [checkpoints / "buffer" / chunk["file"] for chunk in latest.manifest["buffer_chunks"]]
 
 
