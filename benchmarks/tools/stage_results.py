@@ -25,13 +25,11 @@ times as much.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-from sb3_stabq.infra.checkpoint import MANIFEST, Checkpoint, CheckpointStore
+from sb3_stabq.infra.checkpoint import MANIFEST, Checkpoint, CheckpointStore, replace_manifest
 from sb3_stabq.infra.resume import BEST_MODEL
 
 NO_BLOB = "0" * 40
@@ -44,18 +42,13 @@ def _git(root: Path, *args: str, stdin: str | None = None) -> str:
     return done.stdout
 
 
-def unlist_best_models(checkpoint: Checkpoint) -> list[str]:
-    """Take the copies of best models out of ``checkpoint``'s manifest (replaced atomically; the files stay on disk);
-    the names taken out."""
+def unlist_best_models(checkpoint: Checkpoint) -> None:
+    """Take the copies of best models out of ``checkpoint``'s manifest (the files stay on disk)."""
     files = checkpoint.manifest["files"]
-    best = sorted(name for name in files if name.endswith(f"_{BEST_MODEL}"))
-    if best:
-        manifest = {**checkpoint.manifest, "files": {k: v for k, v in files.items() if k not in best}}
-        partial = checkpoint.path / f"{MANIFEST}.partial"
-        partial.write_text(json.dumps(manifest, indent=1))
-        os.replace(partial, checkpoint.path / MANIFEST)
-        checkpoint.manifest = manifest
-    return best
+    kept = {name: digest for name, digest in files.items() if not name.endswith(f"_{BEST_MODEL}")}
+    if kept != files:
+        checkpoint.manifest = {**checkpoint.manifest, "files": kept}
+        replace_manifest(checkpoint.path, checkpoint.manifest)
 
 
 def checkpoint_files(checkpoints: Path) -> list[Path]:

@@ -102,6 +102,13 @@ def _ring_segments(first_row: int, end_row: int, size: int) -> list[tuple[int, i
     return [(start, stop)] if start < stop else [(start, size), (0, stop)]
 
 
+def replace_manifest(folder: Path, manifest: dict[str, Any]) -> None:
+    """Replace the manifest of the checkpoint in ``folder`` atomically (written beside it, then renamed over it)."""
+    partial = folder / f"{MANIFEST}.partial"
+    partial.write_text(json.dumps(manifest, indent=1))
+    os.replace(partial, folder / MANIFEST)
+
+
 @dataclasses.dataclass
 class Checkpoint:
     """An intact checkpoint: its folder, the step it was written at, and its manifest."""
@@ -271,8 +278,7 @@ class CheckpointStore:
             except (OSError, json.JSONDecodeError):
                 continue  # a damaged checkpoint, never used
             manifest["buffer_chunks"] = [renamed.get(chunk["file"], chunk) for chunk in manifest["buffer_chunks"]]
-            (path / f"{MANIFEST}.partial").write_text(json.dumps(manifest, indent=1))
-            os.replace(path / f"{MANIFEST}.partial", path / MANIFEST)
+            replace_manifest(path, manifest)
         for old in renamed:
             (folder / old).unlink()
         return saved
