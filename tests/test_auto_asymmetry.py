@@ -80,7 +80,7 @@ def test_the_rule_moves_alpha_with_the_bias_and_keeps_it_inside():
 
 def _biased_model(shift, n_envs=1, **kwargs):
     """TD2GN whose critics (and target critics) start ``shift`` away from zero: a known bias. One gradient step of
-    64 rows per 4 environment steps: the bias shows as well as with one of 256 per step, in a tenth of the time."""
+    64 rows per 4 environment steps keeps the tests below short."""
     env = make_vec_env("Pendulum-v1", n_envs=n_envs, seed=0)
     model = TD2GN(
         "MlpPolicy", env, asymmetry="auto", learning_starts=500, train_freq=4, batch_size=64, seed=0,
