@@ -9,7 +9,9 @@ Layout of a results folder::
       checkpoints/                 the run's checkpoints (sb3_stabq.infra.resume), deleted once it is finished;
                                    a resumed run continues in the zoo's next folder (ALGO/ENV_2, ...), which then
                                    holds the whole run (evaluations, monitor, best model, final model)
-      attempts.jsonl               one line per start: host, CPU and `cpu_flags`, wall time, exit code, peak memory
+      attempts.jsonl               a line per start (`started`, host, CPU and `cpu_flags`, commit) and one per end
+                                   (`ended`: the start time of the attempt it closes, wall time, exit code, peak
+                                   memory); an attempt killed by SIGKILL has no end line
       attempts_lost.jsonl          the attempts of earlier starts whose progress was lost (the run started again
                                    from step 0), kept for the record of the compute they took
     runs/ENV/LABEL/seed_S/run.json written last: the run is finished (never redone)
