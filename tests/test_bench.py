@@ -702,3 +702,25 @@ def test_stage_results_commits_only_the_checkpoint_a_run_resumes_from(tmp_path):
     restored = ReplayBuffer(50, spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,)))
     resumed.restore_buffer(restored)
     assert restored.pos == 15 and np.array_equal(restored.observations[:15], buffer.observations[:15])
+
+
+def test_stage_results_counts_a_binary_file_added_and_removed_twice_as_text(tmp_path):
+    """benchmarks/tools/stage_results.py: the diff text since a commit counts an incompressible file that one
+    commit adds and a later one removes at least twice its size (base85 patches), and a staged change counts too."""
+    import os
+
+    tool = _tool("stage_results")
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    (tmp_path / "a.txt").write_text("a\n")
+    subprocess.run([*git, "add", "-A"], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "base"], check=True)
+    base = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+    assert tool.diff_text_bytes(tmp_path, base) == 0
+    (tmp_path / "model.bin").write_bytes(os.urandom(20_000))
+    subprocess.run([*git, "add", "-A"], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "add"], check=True)
+    once = tool.diff_text_bytes(tmp_path, base)
+    assert 20_000 <= once < 30_000
+    subprocess.run([*git, "rm", "-q", "model.bin"], check=True)  # staged, not committed
+    assert tool.diff_text_bytes(tmp_path, base) >= 2 * 20_000

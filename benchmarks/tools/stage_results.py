@@ -20,6 +20,10 @@ and remove as well. A checkpoint counts twice in that sum when one commit adds i
 run checkpoint committed once, at the stop, costs what the checkpoint weighs (a CrossQ checkpoint about 27 MB, the
 model with its optimizer; the best model would double it); one committed at every commit of the way costs that many
 times as much.
+
+With ``--since`` it also prints the size of those diffs written out as text (``git log -p --binary``: a binary file
+in base85, about 1.25 times its compressed size), which is what a stop's limit counts: a stop may submit at most
+``STOP_LIMIT_MIB`` of diffs, and a stop over it lands none of its commits. It warns when the total passes that limit.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from sb3_stabq.infra.checkpoint import MANIFEST, Checkpoint, CheckpointStore, re
 from sb3_stabq.infra.resume import BEST_MODEL
 
 NO_BLOB = "0" * 40
+STOP_LIMIT_MIB = 256  # the most diff text one stop may submit (the workplace's limit)
 
 
 def _git(root: Path, *args: str, stdin: str | None = None) -> str:
@@ -96,6 +101,20 @@ def added_and_removed(root: Path, raw: str) -> tuple[int, int]:
     return sum(sizes.get(c[3], 0) for c in changes), sum(sizes.get(c[2], 0) for c in changes)
 
 
+def diff_text_bytes(root: Path, since: str) -> int:
+    """The bytes of the diffs of the commits since ``since`` and of the staged change, as ``git`` writes them out as
+    text (binary files as base85 patches)."""
+    committed = subprocess.run(
+        ["git", "-C", str(root), "log", "-p", "--binary", "--no-renames", "--format=", f"{since}..HEAD"],
+        capture_output=True,
+        check=True,
+    ).stdout
+    staged = subprocess.run(
+        ["git", "-C", str(root), "diff", "--cached", "--binary", "--no-renames"], capture_output=True, check=True
+    ).stdout
+    return len(committed) + len(staged)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path, help="a results folder, e.g. benchmarks/results/recipe_1e5")
@@ -114,6 +133,13 @@ def main() -> None:
         total = added + removed + c_added + c_removed
         print(f"commits since {args.since}: {c_added / 2**20:.1f} MiB added, {c_removed / 2**20:.1f} MiB removed")
         print(f"all together, counting both: {total / 2**20:.1f} MiB")
+        text = diff_text_bytes(root, args.since) / 2**20
+        print(f"the same diffs as text: {text:.1f} MiB (a stop may submit at most {STOP_LIMIT_MIB} MiB)")
+        if text > STOP_LIMIT_MIB:
+            print(
+                f"warning: over the stop's {STOP_LIMIT_MIB} MiB: none of these commits would land; stop with fewer"
+                " checkpoints (commit an unfinished run's checkpoint once, at the stop) or split the work over stops"
+            )
 
 
 if __name__ == "__main__":
