@@ -724,3 +724,15 @@ def test_stage_results_counts_a_binary_file_added_and_removed_twice_as_text(tmp_
     assert 20_000 <= once < 30_000
     subprocess.run([*git, "rm", "-q", "model.bin"], check=True)  # staged, not committed
     assert tool.diff_text_bytes(tmp_path, base) >= 2 * 20_000
+
+
+def test_lane_rate_counts_the_episodes_that_end_after_the_step(tmp_path):
+    """benchmarks/tools/lane_rate.py: steps between the first and last episode ending after ``after``, over the
+    Monitor time between them; fewer than two such episodes is an error that says so."""
+    monitor = tmp_path / "0.monitor.csv"
+    monitor.write_text('#{"t_start": 0}\nr,l,t\n1.0,100,10.0\n1.0,200,30.0\n1.0,300,50.0\n1.0,400,90.0\n')
+    lane_rate = _tool("lane_rate").lane_rate
+    assert lane_rate(monitor) == (100, 1000, 80.0)
+    assert lane_rate(monitor, after=100) == (300, 1000, 60.0)
+    with pytest.raises(SystemExit, match="fewer than two"):
+        lane_rate(monitor, after=600)

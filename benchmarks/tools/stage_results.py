@@ -104,15 +104,9 @@ def added_and_removed(root: Path, raw: str) -> tuple[int, int]:
 def diff_text_bytes(root: Path, since: str) -> int:
     """The bytes of the diffs of the commits since ``since`` and of the staged change, as ``git`` writes them out as
     text (binary files as base85 patches)."""
-    committed = subprocess.run(
-        ["git", "-C", str(root), "log", "-p", "--binary", "--no-renames", "--format=", f"{since}..HEAD"],
-        capture_output=True,
-        check=True,
-    ).stdout
-    staged = subprocess.run(
-        ["git", "-C", str(root), "diff", "--cached", "--binary", "--no-renames"], capture_output=True, check=True
-    ).stdout
-    return len(committed) + len(staged)
+    committed = _git(root, "log", "-p", "--binary", "--no-renames", "--format=", f"{since}..HEAD")
+    staged = _git(root, "diff", "--cached", "--binary", "--no-renames")
+    return len(committed.encode()) + len(staged.encode())
 
 
 def main() -> None:
