@@ -22,9 +22,10 @@ from sb3_stabq.bench.aggregate import (
     iqm,
     iqm_interval,
     load_curves,
+    runs_table,
     write_report,
 )
-from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, KERNEL_CPU_FLAGS, has_checkpoint
+from sb3_stabq.bench.runner import ATTEMPTS, CHECKPOINTS, KERNEL_CPU_FLAGS, has_checkpoint, train_command
 from sb3_stabq.bench.suite import SuiteError, load_suite, parse_shard, parse_suite, shard
 from sb3_stabq.cli import main as cli_main
 from sb3_stabq.infra.resume import RESUMABLE_EXIT
@@ -57,6 +58,7 @@ def suite_text(**changes):
         ({"algorithms": {"X": {"algo": "nope"}}}, "'nope' is not an RL Zoo algorithm"),
         ({"algorithms": {"X": {"hyperparams": {}}}}, "needs 'algo'"),
         ({"algorithms": {"a/b": {"algo": "td3"}}}, "without '/'"),
+        ({"algorithms": {"X": {"algo": "td3", "threads": 0}}}, "algorithms.X.threads must be a positive integer"),
         ({"score_bounds": {"Pendulum-v1": [1, 0]}}, "low < high"),
         ({"score_bounds": {"Hopper-v4": [0, 1]}}, "unknown key\\(s\\) \\['Hopper-v4'\\] in 'score_bounds'"),
         ({"typo": 1}, "unknown key\\(s\\) \\['typo'\\] in the suite"),
@@ -86,6 +88,20 @@ def test_a_label_may_run_on_some_environments_with_overrides_for_one():
     assert by_key["B/Hopper-v4/seed 0"] == {"learning_starts": 100}
     assert by_key["A/Hopper-v4/seed 0"] == {"learning_starts": 100, "tau": 0.02}
     assert [run.key for run in suite.runs(["A"])] == ["A/Hopper-v4/seed 0"]
+
+
+def test_a_label_with_threads_trains_with_that_many_and_its_core_hours_count_them(tmp_path):
+    algorithms = {"Big": {"algo": "td2gn", "threads": 2}, "TD3": {"algo": "td3"}}
+    suite = parse_suite(suite_text(seeds=1, algorithms=algorithms), str(tmp_path / "suite.yml"))
+    commands = {run.label: train_command(run, suite, tmp_path) for run in suite.runs()}
+    assert commands["Big"][commands["Big"].index("--num-threads") + 1] == "2"
+    assert commands["TD3"][commands["TD3"].index("--num-threads") + 1] == "1"
+    for run in suite.runs():  # each trained for 1.5 h of wall-clock, in one attempt
+        run.directory(tmp_path).mkdir(parents=True)
+        (run.directory(tmp_path) / "run.json").write_text(json.dumps({"command": commands[run.label], "wall_s": 5400}))
+    rows = {row.split(" | ")[0].strip("| "): row.split(" | ") for row in runs_table(suite, tmp_path).splitlines()[2:]}
+    assert (rows["Big"][4], rows["Big"][5]) == ("1.50 h", "3.00")
+    assert (rows["TD3"][4], rows["TD3"][5]) == ("1.50 h", "1.50")
 
 
 @pytest.mark.parametrize(
@@ -283,6 +299,39 @@ def bench(*args, cwd):
 def bench_here(*args, cwd):
     """``sb3-stabq bench`` in this process, for the calls that train nothing (a dry run, a refusal)."""
     return run_main(cli_main, ["sb3-stabq", "bench", *args], cwd=cwd)
+
+
+@pytest.mark.integration
+def test_a_sigterm_while_the_finished_suites_report_is_written_waits_for_it(tmp_path):
+    """Slurm's warning before a time limit can come while the shard that finished the suite writes its report: the
+    report is written all the same and the shard exits 0 (nothing to resume), instead of dying without it."""
+    fake_results(tmp_path, {"A": [0.0, 1.0, 2.0]})
+    script = (
+        "import os, signal, sys\n"
+        "import sb3_stabq.cli as cli\n"
+        "write = cli.write_reports\n"
+        "def interrupted(results, reps=2000):\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    write(results, reps=200)\n"
+        "cli.write_reports = interrupted\n"
+        "sys.exit(cli.bench(sys.argv[1], sys.argv[2], 1, None, False, True))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(tmp_path / "suite.yml"), str(tmp_path)], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert (tmp_path / "summary.md").exists() and "report: " in done.stdout
+
+
+def test_two_shards_that_finish_at_once_write_the_report_one_at_a_time(tmp_path, capsys):
+    from sb3_stabq.bench.runner import claim
+    from sb3_stabq.cli import write_final_report
+
+    fake_results(tmp_path, {"A": [0.0, 1.0, 2.0]})
+    with claim(tmp_path / "report") as claimed:  # another shard is writing it
+        assert claimed
+        write_final_report(str(tmp_path))
+    assert "being written by another process" in capsys.readouterr().out and not (tmp_path / "summary.md").exists()
 
 
 @pytest.mark.integration

@@ -161,6 +161,30 @@ def test_figures_are_drawn_into_the_folder(tmp_path):
     assert "![t](c.png)" in text and "![s.png](s.png)" in text
 
 
+def _set_wall_clock(folder, label, hours_per_seed, threads=1):
+    for seed, hours in enumerate(hours_per_seed):
+        for run_json in (folder / "runs").glob(f"*/{label}/seed_{seed}/run.json"):
+            record = {**json.loads(run_json.read_text()), "wall_s": hours * 3600, "command": ["--num-threads", str(threads)]}
+            run_json.write_text(json.dumps(record))
+
+
+def test_the_cost_figure_plots_each_runs_score_against_its_core_hours_beside_another_suites(tmp_path):
+    ours, theirs = tmp_path / "ours", tmp_path / "theirs"
+    ours.mkdir(), theirs.mkdir()
+    figures = [{"file": "cost.png", "cost": ["A", "B"], "other_suites": {"theirs": ["C"]}, "title": "cost"}]
+    scores = {label: {env: flat([1, 2, 3]) for env in ENVS} for label in "AB"}
+    results_folder(ours, [], scores, figures)
+    results_folder(theirs, [], {"C": {env: flat([10, 20, 30]) for env in ENVS}})
+    _set_wall_clock(ours, "A", [0.5, 1.0, 4.0])
+    _set_wall_clock(ours, "B", [1.0, 1.5, 2.0], threads=2)  # core-hours 2, 3, 4
+    _set_wall_clock(theirs, "C", [5.0, 6.0, 7.0])
+    text = write_claims(ours).read_text()
+    assert (ours / "cost.png").read_bytes()[:4] == b"\x89PNG" and "![cost](cost.png)" in text
+    assert "| Pendulum-v1 | A | 2.0 [1.0, 3.0] | 1.00 [0.50, 4.00] |" in text
+    assert "| Pendulum-v1 | B | 2.0 [1.0, 3.0] | 3.00 [2.00, 4.00] |" in text
+    assert "| Navigation2D-v0 | C (theirs) | 20.0 [10.0, 30.0] | 6.00 [5.00, 7.00] |" in text
+
+
 @pytest.mark.parametrize(
     ("claims", "message"),
     [
@@ -189,6 +213,8 @@ def test_bad_claims_say_what_to_change(claims, message):
 def test_a_bad_figure_says_what_to_change():
     with pytest.raises(SuiteError, match="needs 'file'"):
         parse_suite(suite_text([], figures=[{"file": "x.pdf", "curves": ["A"]}]))
+    with pytest.raises(SuiteError, match="other_suites must map a suite's name to its labels"):
+        parse_suite(suite_text([], figures=[{"file": "x.png", "cost": ["A"], "other_suites": ["recipe_1e5"]}]))
 
 
 COMMITTED = sorted(

@@ -13,6 +13,9 @@ from pathlib import Path
 from typing import Any
 
 OURS = ("td2gn", "aql", "saclite", "saclite-cnf", "saclite-vql")
+# Prototypes measured against the defaults, not offered by the package: TD2GN's thesis configuration (an actor without
+# GroupNorm), and TD2GN with TD3's delayed actor (the actor and the target EMA every second gradient step), issue 61.
+PROTOTYPES = ("td2gn-thesis", "td2gn-delayed")
 # A contender "<ours>-eager" is ours with compile_update=False (the path of short runs); "<ours>-bf16" is ours with
 # precision="bf16" (the update's matrix products in bfloat16).
 SB3 = ("sb3-td3", "sb3-sac")
@@ -86,9 +89,49 @@ def make_model(
         return sb3_stabq.AQL("MlpPolicy", env, asymmetry=0.6, **ours)
     if name == "td2gn":
         return sb3_stabq.TD2GN("MlpPolicy", env, **ours)
+    if name == "td2gn-thesis":
+        return sb3_stabq.TD2GNThesis("MlpPolicy", env, **ours)
+    if name == "td2gn-delayed":
+        return _delayed_actor_td2gn()("MlpPolicy", env, **ours)
     if name in SACLITE_POLICIES:
         return sb3_stabq.SACLite(SACLITE_POLICIES[name], env, **ours)
     raise ValueError(f"Unknown contender {name!r}: use one of {[*OURS, *SB3, *SBX]}.")
+
+
+def _delayed_actor_td2gn() -> type:
+    """
+    A prototype: TD2GN whose actor and target EMA are updated every second gradient step, as TD3's ``policy_delay=2``.
+    Two steps taken in turn: the package's own ``_gradient_step``, and its first half (the TD target and the critic
+    step). Each is compiled as the package compiles its step.
+    """
+    import torch as th
+
+    from sb3_stabq import TD2GN
+    from sb3_stabq.td2gn.td2gn import clipped_noise_action
+    from sb3_stabq.update.compile import compile_gradient_step
+
+    class DelayedActorTD2GN(TD2GN):
+        def _critic_only_step(self, data: Any, lr: th.Tensor) -> dict[str, th.Tensor]:
+            with th.no_grad():
+                next_actions = clipped_noise_action(
+                    self.actor(data.next_observations), self.target_policy_noise, self.target_noise_clip
+                )
+            critic_loss, q_mean = self._critic_step(data, next_actions, lr)
+            return {"critic_loss": critic_loss, "q_mean": q_mean}
+
+        def _gradient_step_function(self) -> Any:
+            full = super()._gradient_step_function()
+            if not hasattr(self, "_critic_only"):
+                self._critic_only = compile_gradient_step(self._critic_only_step, False, True)
+                self._turn = 0
+
+            def step(data: Any, lr: th.Tensor) -> dict[str, th.Tensor]:
+                self._turn += 1
+                return full(data, lr) if self._turn % 2 == 0 else self._critic_only(data, lr)
+
+            return step
+
+    return DelayedActorTD2GN
 
 
 def write_report(lines: list[str], output: Path | None) -> None:

@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from contenders import ONE_THREAD, SB3, SBX, machine, make_model, write_report
+from contenders import ONE_THREAD, PROTOTYPES, SB3, SBX, machine, make_model, write_report
 
 ENV_ID = "HalfCheetah-v4"
 OURS = ("td2gn", "td2gn-eager", "td2gn-bf16", "aql", "saclite")
@@ -43,13 +43,20 @@ TARGETS = [
     ("td2gn-eager", "sb3-td3", None),
     ("td2gn-bf16", "sbx-td3", 1.0),
     ("td2gn-bf16", "td2gn", None),
+    *((prototype, "sb3-td3", None) for prototype in PROTOTYPES),
 ]
-# Update-only configurations: name -> (env id, policy kwargs)
-UPDATE_CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
-    "HalfCheetah-v4, [256, 256]": ("HalfCheetah-v4", {}),
-    "Humanoid-v4, [256, 256]": ("Humanoid-v4", {}),
-    "HalfCheetah-v4, residual critic (2 blocks 2048/1024)": ("HalfCheetah-v4", {"critic_arch": "residual", "n_blocks": 2}),
+# Update-only configurations: name -> (env id, policy kwargs, gradient steps per environment step)
+RESIDUAL_512 = {"critic_arch": "residual", "n_blocks": 2, "residual_widths": (512, 512)}
+UPDATE_CONFIGS: dict[str, tuple[str, dict[str, Any], int]] = {
+    "HalfCheetah-v4, [256, 256]": ("HalfCheetah-v4", {}, 1),
+    "Humanoid-v4, [256, 256]": ("Humanoid-v4", {}, 1),
+    "HalfCheetah-v4, [256, 256], 2 gradient steps per env step": ("HalfCheetah-v4", {}, 2),
+    "Humanoid-v4, [256, 256], 2 gradient steps per env step": ("Humanoid-v4", {}, 2),
+    "HalfCheetah-v4, residual critic (2 blocks 512/512)": ("HalfCheetah-v4", RESIDUAL_512, 1),
+    "Humanoid-v4, residual critic (2 blocks 512/512)": ("Humanoid-v4", RESIDUAL_512, 1),
+    "HalfCheetah-v4, residual critic (2 blocks 2048/1024)": ("HalfCheetah-v4", {"critic_arch": "residual", "n_blocks": 2}, 1),
 }
+SECTIONS = ("steps", "compile", "update", "profile")
 UPDATE_MODES = ("eager", "compiled", "compiled-bf16")
 
 
@@ -98,16 +105,24 @@ def measure_compile(name: str) -> dict[str, float]:
 
 
 def measure_update(config: str, mode: str, updates: int) -> dict[str, float]:
-    """Milliseconds of one TD2GN gradient step (``train`` without the environment) and its fp32 FLOP bound."""
-    env_id, policy_kwargs = UPDATE_CONFIGS[config]
+    """
+    Milliseconds of the TD2GN gradient steps of one environment step (``train(gradient_steps)`` without the
+    environment, as ``learn`` calls it at ``train_freq=1``) and their fp32 FLOP bound.
+    """
+    env_id, policy_kwargs, gradient_steps = UPDATE_CONFIGS[config]
     name = "td2gn-bf16" if mode == "compiled-bf16" else "td2gn"
     model = _warm_model(name, env_id, policy_kwargs, compile_update=mode != "eager")
-    model.train(gradient_steps=3, batch_size=256)  # compile / warm up
-    start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=256)
-    milliseconds = 1e3 * (time.perf_counter() - start) / updates
+    for _ in range(3):  # compile / warm up
+        model.train(gradient_steps=gradient_steps, batch_size=256)
+    blocks = []  # the median of 5 timed blocks: a slow phase of the machine spoils one block, not the row
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(max(1, updates // 5)):
+            model.train(gradient_steps=gradient_steps, batch_size=256)
+        blocks.append(1e3 * (time.perf_counter() - start) / max(1, updates // 5))
+    milliseconds = statistics.median(blocks)
     flops, shape = update_flops(model)
-    return {"ms": milliseconds, "flops": flops, "rate": matmul_rate(*shape)}
+    return {"ms": milliseconds, "flops": gradient_steps * flops, "rate": matmul_rate(*shape)}
 
 
 def profile_compiled_update(updates: int) -> str:
@@ -221,8 +236,9 @@ def compile_section() -> list[str]:
 
 def update_section(updates: int) -> list[str]:
     lines = [
-        "One TD2GN gradient step (`model.train(gradient_steps=N)`, replay sampling included, no environment), one"
-        " thread. Bound: the fp32 matmul FLOPs of the step (counted from the model's layers, see `update_flops`) at"
+        "The TD2GN gradient steps of one environment step (`model.train(gradient_steps=G)`, G = 1 unless the row says"
+        " 2, as `learn` calls it with `train_freq=1`; replay sampling included, no environment), one thread. Bound: the"
+        " fp32 matmul FLOPs of the step (counted from the model's layers, see `update_flops`) at"
         " the bmm rate measured on the critic's largest layer shape. bf16: the compiled step with"
         ' `precision="bf16"` (bfloat16 autocast; target: the residual critic at least 2x its fp32 speed).',
         "",
@@ -230,8 +246,9 @@ def update_section(updates: int) -> list[str]:
         " achieved / bound (compiled fp32) | compiled speed-up | bf16 speed-up |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for config, (_, policy_kwargs) in UPDATE_CONFIGS.items():
-        n = max(3, updates // 20) if policy_kwargs else updates
+    for config, (_, policy_kwargs, gradient_steps) in UPDATE_CONFIGS.items():
+        widest = max(policy_kwargs.get("residual_widths", (2048, 1024))) if policy_kwargs else 256
+        n = max(5, updates * 256 // widest // gradient_steps)
         out = {mode: _subprocess("--measure-update", config, mode, "--updates", str(n)) for mode in UPDATE_MODES}
         flops, rate = out["eager"]["flops"], out["eager"]["rate"]
         bound = 1e3 * flops / rate
@@ -252,6 +269,7 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=200, help="timed gradient steps of the update-only table")
     parser.add_argument("--contenders", nargs="*", default=None)
     parser.add_argument("--output", type=Path, default=None, help="write the markdown report here")
+    parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="the tables to measure")
     parser.add_argument("--measure-steps", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--measure-compile", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--measure-update", nargs=2, default=None, help=argparse.SUPPRESS)
@@ -271,31 +289,16 @@ def main() -> None:
         return
 
     command = "python " + " ".join(["benchmarks/measure/throughput.py", *sys.argv[1:]])
-    lines = [
-        f"# Training throughput, {ENV_ID}",
-        "",
-        f"Command: `{command}`",
-        "",
-        f"Machine: {machine()}",
-        "",
-        "## Steps per second",
-        "",
-        *steps_section(args),
-        "",
-        "## Compilation time",
-        "",
-        *compile_section(),
-        "",
-        "## One update against the FLOP bound",
-        "",
-        *update_section(args.updates),
-        "",
-        "## Where a compiled TD2GN update spends its time (torch.profiler, 100 updates, Inductor kernels by name)",
-        "",
-        "```",
-        _subprocess("--profile")["table"],
-        "```",
-    ]
+    lines = [f"# Training throughput, {ENV_ID}", "", f"Command: `{command}`", "", f"Machine: {machine()}"]
+    if "steps" in args.sections:
+        lines += ["", "## Steps per second", "", *steps_section(args)]
+    if "compile" in args.sections:
+        lines += ["", "## Compilation time", "", *compile_section()]
+    if "update" in args.sections:
+        lines += ["", "## One update against the FLOP bound", "", *update_section(args.updates)]
+    if "profile" in args.sections:
+        title = "Where a compiled TD2GN update spends its time (torch.profiler, 100 updates, Inductor kernels by name)"
+        lines += ["", f"## {title}", "", "```", _subprocess("--profile")["table"], "```"]
     write_report(lines, args.output)
 
 

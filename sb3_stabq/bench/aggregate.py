@@ -12,6 +12,7 @@ import datetime
 import json
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -269,19 +270,43 @@ def wall_clock_s(attempts: Path) -> tuple[float, int]:
     return total, killed
 
 
+def run_threads(record: dict[str, Any]) -> int:
+    """The torch threads a finished run trained with: the ``--num-threads`` of its recorded command (1 before runs
+    recorded their command)."""
+    command = record.get("command", [])
+    return int(command[command.index("--num-threads") + 1]) if "--num-threads" in command else 1
+
+
+def run_wall_s(run_dir: Path, record: dict[str, Any]) -> tuple[float, int]:
+    """A finished run's wall seconds (its attempts', else its record's) and how many of its attempts were killed."""
+    wall_s, killed = wall_clock_s(run_dir / ATTEMPTS)
+    return wall_s or record.get("wall_s", 0.0), killed
+
+
+def core_hours(run_dir: Path) -> float | None:
+    """A finished run's core-hours: its wall-clock times its torch threads (``None``: the run has not finished)."""
+    path = run_dir / DONE_FILE
+    if not path.exists():
+        return None
+    record = json.loads(path.read_text())
+    return run_wall_s(run_dir, record)[0] / 3600 * run_threads(record)
+
+
 def runs_table(suite: Suite, results: Path) -> str:
     """Markdown: every finished run's final score, wall-clock (the sum of its attempts' times in ``attempts.jsonl``),
-    attempts, peak resident memory (the highest ``ru_maxrss`` an attempt recorded) and the commits of the package
-    that trained it."""
-    rows = ["| label | environment | seed | final score | wall-clock | attempts | peak RSS | commits |", "|---" * 8 + "|"]
+    core-hours (the wall-clock times the run's torch threads: one core each), attempts, peak resident memory (the
+    highest ``ru_maxrss`` an attempt recorded) and the commits of the package that trained it."""
+    header = "| label | environment | seed | final score | wall-clock | core-hours | attempts | peak RSS | commits |"
+    rows = [header, "|---" * 9 + "|"]
     for run in suite.runs():
         path = run.directory(results) / DONE_FILE
         if not path.exists():
             continue
         record = json.loads(path.read_text())
-        wall_s, killed = wall_clock_s(run.directory(results) / ATTEMPTS)
+        wall_s, killed = run_wall_s(run.directory(results), record)
         lost_s, _ = wall_clock_s(run.directory(results) / LOST_ATTEMPTS)
-        wall = f"{(wall_s or record.get('wall_s', 0.0)) / 3600:.2f} h"
+        hours = wall_s / 3600
+        wall = f"{hours:.2f} h"
         wall += f" (at most: {killed} killed, counted until the next start)" if killed else ""
         wall += f"; before them {lost_s / 3600:.2f} h lost with the checkpoints" if lost_s else ""
         reused = record.get("reused_from", {})
@@ -292,7 +317,8 @@ def runs_table(suite: Suite, results: Path) -> str:
         rss = f"{record['max_rss_mib']} MiB" if record.get("max_rss_mib") else "-"
         final = f"{record['final_score']:.1f}" if "final_score" in record else "-"
         rows.append(
-            f"| {run.label} | {run.env} | {run.seed} | {final} | {wall} | {record.get('attempts', '-')} | {rss} | {commits} |"
+            f"| {run.label} | {run.env} | {run.seed} | {final} | {wall} | {hours * run_threads(record):.2f} |"
+            f" {record.get('attempts', '-')} | {rss} | {commits} |"
         )
     return "\n".join(rows)
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_stabq.bench.aggregate import Curves, interval_relation, iqm_interval, load_curves, plot_curves
+from sb3_stabq.bench.aggregate import Curves, core_hours, interval_relation, iqm_interval, load_curves, plot_curves
 from sb3_stabq.bench.suite import Suite, load_suite
 from sb3_stabq.bench.verdicts import HELD, INCOMPLETE, REFUTED, UNDECIDED, Claim, Figure, Operand, over_envs
 
@@ -66,7 +66,7 @@ class Evidence:
         self._others: dict[str, dict[tuple[str, str], Curves]] = {}
         self._grids: dict[tuple[str, str], dict[float, Estimate]] = {}
 
-    def _curves_of(self, operand: Operand) -> dict[tuple[str, str], Curves]:
+    def curves_of(self, operand: Operand) -> dict[tuple[str, str], Curves]:
         if operand.suite is None:
             return self.curves
         if operand.suite not in self._others:
@@ -94,7 +94,7 @@ class Evidence:
 
     def scores(self, operand: Operand, env: str) -> np.ndarray | None:
         """The seeds' scores of a label operand on ``env`` at its evaluation (``None``: not all finished)."""
-        entry = self._curves_of(operand).get((str(operand.label), env))
+        entry = self.curves_of(operand).get((str(operand.label), env))
         if entry is None:
             return None
         if operand.at == "final":
@@ -123,7 +123,7 @@ class Evidence:
             return f"alpha {self._grid_alpha(operand):g} of the grid"
         text = str(operand.label) + (f" ({operand.suite})" if operand.suite else "") + ("'s IQM" if operand.point else "")
         if operand.at == "first":
-            entry = self._curves_of(operand).get((str(operand.label), env))
+            entry = self.curves_of(operand).get((str(operand.label), env))
             text += " at its first evaluation" + (f" ({int(entry.timesteps[0])} steps)" if entry is not None else "")
         elif operand.at != "final":
             text += f" at {operand.at} steps"
@@ -304,8 +304,46 @@ def _logged_panels(figure_spec: Figure, suite: Suite, results: Path, path: Path)
     return lines
 
 
-def draw(suite: Suite, results: Path, out: Path, curves: dict[tuple[str, str], Curves]) -> list[str]:
-    """The suite's figures, into ``out``; returns their markdown (with the tables of ``logged`` figures)."""
+def _cost_panels(figure_spec: Figure, evidence: Evidence, path: Path) -> list[str]:
+    """What a user buys with compute: each finished run's final score against its core-hours (log scale), one panel per
+    environment, a colour per label (this suite's, then ``other_suites``'); returns a table of each label's final IQM
+    [interval] and its core-hours per run (median, range)."""
+    from matplotlib import pyplot as plt
+
+    sides = [(None, label) for label in figure_spec.labels] + list(figure_spec.other_suites)
+    lines = ["| environment | label | final score, IQM [95% interval] | core-hours per run: median [min, max] |",
+             "|---|---|---|---|"]  # fmt: skip
+    envs = evidence.suite.envs
+    figure, axes = plt.subplots(1, len(envs), figsize=(4.5 * len(envs), 3.6), squeeze=False)
+    for axis, env in zip(axes[0], envs, strict=True):
+        for index, (suite_name, label) in enumerate(sides):
+            operand = Operand(label=label, suite=suite_name)
+            entry = evidence.curves_of(operand).get((label, env))
+            if entry is None:
+                continue
+            folder = evidence.results if suite_name is None else evidence.results.parent / suite_name
+            runs = {run.seed: run for run in load_suite(folder / "suite.yml").runs([label]) if run.env == env}
+            hours = np.array([core_hours(runs[seed].directory(folder)) or np.nan for seed in entry.seeds])
+            name = label if suite_name is None else f"{label} ({suite_name})"
+            axis.scatter(hours, entry.scores[:, -1], color=f"C{index}", label=name, s=18)
+            lines.append(
+                f"| {env} | {name} | {fmt(iqm_interval(entry.scores[:, -1]))} | {np.nanmedian(hours):.2f}"
+                f" [{np.nanmin(hours):.2f}, {np.nanmax(hours):.2f}] |"
+            )
+        axis.set(title=env, xlabel="core-hours per run", ylabel="final score", xscale="log")
+        axis.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    if figure_spec.title:
+        figure.suptitle(figure_spec.title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return lines
+
+
+def draw(evidence: Evidence, out: Path) -> list[str]:
+    """The suite's figures, into ``out``; returns their markdown (with the tables of ``logged`` and ``cost`` figures)."""
+    suite, results, curves = evidence.suite, evidence.results, evidence.curves
     import matplotlib
 
     matplotlib.use("Agg")
@@ -317,6 +355,8 @@ def draw(suite: Suite, results: Path, out: Path, curves: dict[tuple[str, str], C
             plot_curves(subset, curves, path, title=figure_spec.title)
         elif figure_spec.kind == "seeds":
             _seed_panels(figure_spec, suite, curves, path)
+        elif figure_spec.kind == "cost":
+            lines += ["", *_cost_panels(figure_spec, evidence, path)]
         else:
             lines += ["", *_logged_panels(figure_spec, suite, results, path)]
         lines += ["", f"![{figure_spec.title or figure_spec.file}]({figure_spec.file})"]
@@ -358,7 +398,7 @@ def write_claims(results: str | Path, out: str | Path | None = None) -> Path | N
     for result in evaluate(evidence):
         heading = f"## {result.claim.title}" + (f": {result.verdict}" if result.verdict else "")
         lines += ["", heading, "", *result.rows]
-    lines += draw(suite, results, out, curves)
+    lines += draw(evidence, out)
     path = out / "claims.md"
     path.write_text("\n".join(lines) + "\n")
     return path

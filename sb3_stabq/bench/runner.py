@@ -177,7 +177,7 @@ def train_command(run: Run, suite: Suite, results: str | os.PathLike) -> list[st
         sys.executable, "-m", "sb3_stabq.zoo", "train",
         "--algo", run.algo, "--env", run.env, "--seed", str(run.seed),
         "-n", str(suite.n_timesteps), "--eval-freq", str(suite.eval_freq), "--eval-episodes", str(suite.eval_episodes),
-        "-f", str(run.directory(results)), "--num-threads", "1",
+        "-f", str(run.directory(results)), "--num-threads", str(run.threads),
     ]  # fmt: skip
     if hyperparams:
         command += ["-params", *(f"{key}:{value!r}" for key, value in hyperparams.items())]

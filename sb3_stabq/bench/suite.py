@@ -14,6 +14,7 @@ A suite is a YAML file (see ``zoo_configs/``)::
       TD2GN: {algo: td2gn}
       TD3: {algo: td3, envs: [Navigation2D-v0],           # optional: only these of the suite's environments
             env_hyperparams: {Navigation2D-v0: {noise_std: 0.2}}}   # optional: for one environment only
+      Big: {algo: td2gn, threads: 2}            # optional: torch threads of each run (default 1)
     claims:                                     # optional: the verdict rules, see sb3_stabq.bench.verdicts
       - {title: "1. normalization helps", compare: [TD2GN, TD2], over_envs: any}
     figures: [{file: curves.png, curves: [TD2, TD2GN]}]   # optional
@@ -21,11 +22,13 @@ A suite is a YAML file (see ``zoo_configs/``)::
 Every (algorithm label, environment, seed) is one RL Zoo training run; ``hyperparams`` entries override the
 algorithm's zoo YAML entry for that environment, as ``rl_zoo3 train -params`` does, and ``env_hyperparams`` override
 those for one environment (an environment the zoo has no tuned entry for, such as a DMC task for SB3's TD3). A label
-with ``envs`` runs only on those environments. A suite may later grow by new labels, environments or seeds (see
-:func:`extends`): its finished runs stay valid as long as none of their commands change. Every ``checkpoint_freq`` steps
-(default :data:`DEFAULT_CHECKPOINT_FREQ`) a run writes a checkpoint it resumes from when it is interrupted
-(``sb3_stabq.infra.resume``); a checkpoint changes nothing in the run's numbers. ``claims`` and ``figures`` are read
-by ``sb3-stabq report`` (``claims.md``); they change no run, so a results folder accepts a suite that adds them.
+with ``envs`` runs only on those environments; one with ``threads`` trains each run with that many torch threads (a
+run's core-hours are its wall-clock times its threads: run it on a lane of that many cores). A suite may later grow
+by new labels, environments or seeds (see :func:`extends`): its finished runs stay valid as long as none of their
+commands change. Every ``checkpoint_freq`` steps (default :data:`DEFAULT_CHECKPOINT_FREQ`) a run writes a checkpoint
+it resumes from when it is interrupted (``sb3_stabq.infra.resume``); a checkpoint changes nothing in the run's
+numbers. ``claims`` and ``figures`` are read by ``sb3-stabq report`` (``claims.md``); they change no run, so a results
+folder accepts a suite that adds them.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ SUITE_KEYS = {
 }  # fmt: skip
 BUDGET_KEYS = {"n_timesteps", "eval_freq", "eval_episodes", "checkpoint_freq"}
 DEFAULT_CHECKPOINT_FREQ = 50_000
-ALGORITHM_KEYS = {"algo", "hyperparams", "envs", "env_hyperparams"}
+ALGORITHM_KEYS = {"algo", "hyperparams", "envs", "env_hyperparams", "threads"}
 Q_KEYS = {"eval_freq", "n_eval_episodes"}
 
 
@@ -61,6 +64,7 @@ class Run:
     env: str
     seed: int
     hyperparams: dict[str, Any]
+    threads: int = 1  # torch threads of the zoo process (``--num-threads``)
 
     @property
     def key(self) -> str:
@@ -88,6 +92,7 @@ class Suite:
     env_hyperparams: dict[str, dict[str, dict[str, Any]]] = dataclasses.field(default_factory=dict)
     claims: tuple[Claim, ...] = ()
     figures: tuple[Figure, ...] = ()
+    algorithm_threads: dict[str, int] = dataclasses.field(default_factory=dict)
 
     @property
     def labels(self) -> list[str]:
@@ -105,7 +110,7 @@ class Suite:
         """Every run (of ``labels`` only, when given), environment-major then seed then label, so that an interrupted
         suite has whole seeds."""
         return [
-            Run(label, algo, env, seed, self.hyperparams_of(label, env))
+            Run(label, algo, env, seed, self.hyperparams_of(label, env), self.algorithm_threads.get(label, 1))
             for env in self.envs
             for seed in self.seeds
             for label, (algo, _) in self.algorithms.items()
@@ -187,6 +192,7 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
     parsed: dict[str, tuple[str, dict[str, Any]]] = {}
     algorithm_envs: dict[str, list[str]] = {}
     env_hyperparams: dict[str, dict[str, dict[str, Any]]] = {}
+    algorithm_threads: dict[str, int] = {}
     for label, spec in algorithms.items():
         if not isinstance(label, str) or not label or "/" in label or label.startswith("."):
             raise SuiteError(f"{path}: algorithm label {label!r} must be a non-empty name without '/'")
@@ -215,6 +221,8 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
                 raise SuiteError(f"{path}: algorithms.{label}.env_hyperparams.{env} must be a mapping, got {overrides!r}")
         if per_env:
             env_hyperparams[label] = per_env
+        if "threads" in spec:
+            algorithm_threads[label] = _positive_int(spec["threads"], f"algorithms.{label}.threads", path)
     q_overestimation = None
     if data.get("q_overestimation") is not None:
         q = _mapping(data["q_overestimation"], "'q_overestimation'", Q_KEYS, path)
@@ -238,7 +246,7 @@ def parse_suite(text: str, path: str = "<suite>", known_algos: set[str] | None =
     name = data.get("name") or Path(path).stem
     return Suite(
         name, envs, seeds, n_timesteps, eval_freq, eval_episodes, parsed, q_overestimation, score_bounds, text, checkpoints,
-        algorithm_envs, env_hyperparams, claims, figures,
+        algorithm_envs, env_hyperparams, claims, figures, algorithm_threads,
     )  # fmt: skip
 
 

@@ -47,7 +47,9 @@ deviation of the final scores over seeds is below each of the others' in at leas
 ``figures`` draws, into the results folder: ``{file: f.png, curves: [labels], title: ...}`` (IQM curves with their
 intervals, one panel per environment), ``{file: f.png, seeds: all}`` (every run's own curve) and ``{file: f.png,
 logged: train/asymmetry, labels: [..], hlines: [0.5], ylim: [0, 1], table: [train/q_bias], at: [30000]}`` (a value
-of the runs' logs over training, with a table of it and of ``table``'s keys per run).
+of the runs' logs over training, with a table of it and of ``table``'s keys per run), and ``{file: f.png, cost: [labels],
+other_suites: {recipe_1e5: [CrossQ]}}`` (each run's final score against its core-hours, one panel per environment, with
+a table of each label's final IQM and core-hours per run; ``other_suites``: labels of results folders beside this one).
 """
 
 from __future__ import annotations
@@ -63,8 +65,8 @@ INCOMPLETE = "not all environments finished"
 CLAIM_KINDS = ("compare", "retains_positive", "each_fails_to_retain", "lowest_spread")
 CLAIM_KEYS = {"title", *CLAIM_KINDS, "verdicts", "env_verdicts", "envs", "over_envs", "beside"}
 OPERAND_KEYS = {"label", "at", "suite", "point", "grid", "study", "alpha", "name", "value", "interval"}
-FIGURE_KINDS = ("curves", "seeds", "logged")
-FIGURE_KEYS = {"file", *FIGURE_KINDS, "title", "labels", "hlines", "ylim", "table", "at"}
+FIGURE_KINDS = ("curves", "seeds", "logged", "cost")
+FIGURE_KEYS = {"file", *FIGURE_KINDS, "title", "labels", "hlines", "ylim", "table", "at", "other_suites"}
 
 
 class ClaimError(ValueError):
@@ -121,6 +123,7 @@ class Figure:
     ylim: tuple[float, float] | None = None
     table: tuple[str, ...] = ()
     at: tuple[int, ...] = ()
+    other_suites: tuple[tuple[str, str], ...] = ()  # (suite, label) of results folders beside this one
 
 
 def over_envs(rule: str | int | None, verdicts: list[str | None], complete: bool) -> str | None:
@@ -282,12 +285,15 @@ def parse_figure(value: Any, where: str, labels: set[str]) -> Figure:
             f"its keys may be {sorted(FIGURE_KEYS)}, got {value!r}"
         )
     kind = kinds[0]
-    chosen = value[kind] if kind == "curves" else value.get("labels", sorted(labels))
+    chosen = value[kind] if kind in ("curves", "cost") else value.get("labels", sorted(labels))
     chosen = sorted(labels) if chosen == "all" else chosen
     chosen_labels = _labels(chosen, f"{where}.labels")
     if set(chosen_labels) - labels:
         raise ClaimError(f"{where}: {sorted(set(chosen_labels) - labels)} are not labels of the suite {sorted(labels)}")
     ylim = value.get("ylim")
+    others = value.get("other_suites", {})
+    if not isinstance(others, dict) or not all(isinstance(name, str) for name in others):
+        raise ClaimError(f"{where}.other_suites must map a suite's name to its labels, got {others!r}")
     return Figure(
         file=value["file"],
         kind=kind,
@@ -298,6 +304,9 @@ def parse_figure(value: Any, where: str, labels: set[str]) -> Figure:
         ylim=None if ylim is None else (float(ylim[0]), float(ylim[1])),
         table=tuple(value.get("table", [])),
         at=tuple(int(v) for v in value.get("at", [])),
+        other_suites=tuple(
+            (name, label) for name, chosen in others.items() for label in _labels(chosen, f"{where}.other_suites.{name}")
+        ),
     )
 
 

@@ -1,5 +1,6 @@
 """The training pieces every algorithm of the package shares, on top of SB3's ``OffPolicyAlgorithm``.
 
+- the replay buffer: float64 observations (MuJoCo's) stored as float32 (``sb3_stabq.infra.buffers``);
 - the training loop: ``train`` samples the buffer and runs the subclass's ``_gradient_step`` (all the update's
   tensor work, one function), eager or compiled (``compile_update``, see ``sb3_stabq.update.compile``);
 - the critic update: TD target from the (target) critic ensemble's minimum, the asymmetric TD loss, whose alpha
@@ -34,6 +35,7 @@ from stable_baselines3.common.save_util import open_path
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples, Schedule
 from stable_baselines3.common.utils import get_parameters_by_name, obs_as_tensor
 
+from sb3_stabq.infra.buffers import store_observations_as_float32
 from sb3_stabq.networks.critics import EnsembleCritic
 from sb3_stabq.networks.policies import EnsembleCriticPolicy
 from sb3_stabq.update import asymmetry as auto_asymmetry
@@ -180,6 +182,8 @@ class EnsembleCriticAlgorithm(OffPolicyAlgorithm):
             super()._setup_model()
         finally:
             self.policy_kwargs = user_policy_kwargs
+        if self._vec_normalize_env is None:  # VecNormalize normalizes the stored float64 rows in float64: left alone
+            store_observations_as_float32(self.replay_buffer)
         self.actor = self.policy.actor
         self.critic = self.policy.critic
         self.critic_target = self.policy.critic_target
