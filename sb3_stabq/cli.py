@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 ALGORITHMS = ("td2gn", "aql", "saclite")
@@ -95,12 +97,29 @@ def bench(
     except KeyboardInterrupt:
         return RESUMABLE_EXIT
     if report and all(is_done(run, folder) for run in suite.runs()):
-        write_reports(folder)
+        write_final_report(folder)
     elif report:
         print(f"report not written: runs of {suite.name} are still missing (other shards?); `sb3-stabq report {folder}` later")
     if counts.get("failed") or counts.get("lost"):
         return 1
     return RESUMABLE_EXIT if counts.get("interrupted") else 0
+
+
+def write_final_report(results: str) -> None:
+    """The report of a finished suite, written by the shard that finished it. A SIGTERM meanwhile (a scheduler's
+    warning before a time limit) waits for it: every run is done, and a report cut short would be written by nobody
+    (seen on Slurm, tests/test_slurm.py). Two shards that finish at once write it one at a time."""
+    from sb3_stabq.bench.runner import claim
+
+    previous = signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        with claim(Path(results) / "report") as claimed:
+            if claimed:
+                write_reports(results)
+            else:
+                print(f"report: being written by another process into {results}")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def write_reports(results: str, reps: int = 2000) -> None:
@@ -117,8 +136,6 @@ def write_reports(results: str, reps: int = 2000) -> None:
 
 def repack_checkpoints(path: str) -> int:
     """Repack every checkpoint folder (``checkpoints/`` of a run) under ``path``; the bytes saved."""
-    from pathlib import Path
-
     from sb3_stabq.infra.checkpoint import CheckpointStore
 
     root = Path(path)
@@ -200,7 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench_parser.set_defaults(handler=_bench_command)
     bench_parser.add_argument("suite", help="the suite's YAML file")
     bench_parser.add_argument("--results", default=None, help="results folder (default results/SUITE_NAME), shareable")
-    bench_parser.add_argument("--jobs", type=int, default=1, help="runs trained at a time (one torch thread each)")
+    bench_parser.add_argument(
+        "--jobs", type=int, default=1, help="runs trained at a time (each with its label's threads, 1 by default)"
+    )
     bench_parser.add_argument(
         "--shard",
         default=None,

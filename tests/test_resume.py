@@ -176,3 +176,32 @@ def test_sigterm_writes_a_checkpoint_and_exits_resumable_and_the_rerun_finishes(
     assert second.returncode == 0, second.stderr[-2000:]
     assert "Resumed from step 450" in second.stdout and "finished at 1000" in second.stdout
     assert os.path.isdir(tmp_path / "run" / "step_450")
+
+
+AFTER_TRAINING = textwrap.dedent(
+    """
+    import os, signal, sys
+    from sb3_stabq import TD2GN
+    from sb3_stabq.infra.resume import ResumableTraining
+
+    model = TD2GN("MlpPolicy", "Pendulum-v1", learning_starts=100, batch_size=32, seed=0, compile_update=False,
+                  policy_kwargs={"net_arch": [16, 16]})
+    model.learn(300, callback=ResumableTraining(sys.argv[1], checkpoint_freq=0))
+    os.kill(os.getpid(), signal.SIGTERM)  # a scheduler's signal while the finished run saves its model, as the zoo does
+    model.save(os.path.join(sys.argv[1], "final"))
+    print("saved", flush=True)
+    os.kill(os.getpid(), signal.SIGTERM)
+    print("not reached", flush=True)
+    """
+)
+
+
+@pytest.mark.integration
+def test_after_the_training_the_first_sigterm_lets_the_run_finish_and_a_second_acts(tmp_path):
+    finished = subprocess.run(
+        [sys.executable, "-c", AFTER_TRAINING, str(tmp_path)], capture_output=True, text=True, timeout=300
+    )
+    assert finished.returncode == -signal.SIGTERM, finished.stderr[-2000:]
+    assert f"Signal {int(signal.SIGTERM)} after the training's end" in finished.stdout
+    assert "saved" in finished.stdout and "not reached" not in finished.stdout
+    assert TD2GN.load(tmp_path / "final.zip").num_timesteps == 300

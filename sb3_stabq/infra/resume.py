@@ -10,7 +10,11 @@ files an uninterrupted run would have written so far: the training environments'
 ``progress.csv``. Starting the same ``learn()`` again with the same callback continues from the newest intact
 checkpoint, and rewrites those files (``evaluations.npz``, ``best_model.zip``, the monitors, ``progress.csv``) as they
 were at the checkpoint, in the folders the resumed run writes to (the RL Zoo opens a new ``ENV_<n+1>`` folder for
-every start). After a signal it exits with :data:`RESUMABLE_EXIT` ("interrupted, resumable").
+every start). After a signal it exits with :data:`RESUMABLE_EXIT` ("interrupted, resumable"). Once the training has
+run to its end, the first signal lets the process finish what follows (an RL Zoo run saves its model and exits 0, a
+finished run) and a second one acts as it did before ``learn()``: a scheduler's SIGTERM in that last second would
+otherwise kill a finished run, which then trains again from its last periodic checkpoint (seen on Slurm,
+``tests/test_slurm.py``).
 
 A callback keeps its own state across a resumption by defining ``state_dict() -> dict`` and
 ``load_state_dict(state)`` (as ``QOverestimationCallback`` does). TensorBoard event files are not carried over: the
@@ -25,6 +29,7 @@ on a signal is mid-episode: the run continues with a new episode, and from there
 from __future__ import annotations
 
 import inspect
+import os
 import pickle
 import random
 import shutil
@@ -206,7 +211,7 @@ class ResumableTraining(BaseCallback):
         a signal
     :param keep: intact checkpoints kept (older ones are deleted)
     :param exit_on_signal: after the checkpoint of a signal, exit the process with :data:`RESUMABLE_EXIT` (otherwise
-        stop ``learn()``)
+        stop ``learn()``); after a training that ran to its end, the first signal waits for the process to finish
     :param verbose: 1 logs each checkpoint and the resumption
     """
 
@@ -270,7 +275,7 @@ class ResumableTraining(BaseCallback):
 
     def _on_training_end(self) -> None:
         for number, handler in self._previous_handlers.items():
-            signal.signal(number, handler)
+            signal.signal(number, _finish_first(handler) if self.exit_on_signal else handler)
         self._previous_handlers.clear()
 
     # ------------------------------------------------------------------------------------------ save and restore
@@ -412,6 +417,21 @@ class ResumableTraining(BaseCallback):
         self.resumed_from = model.num_timesteps
         if self.verbose:
             print(f"Resumed from step {model.num_timesteps} (checkpoint {checkpoint.path})", flush=True)
+
+
+def _finish_first(previous: Any) -> Any:
+    """The handler of a process whose training has ended: the first signal is let pass (the process goes on to its
+    end, saving the finished model), and puts ``previous`` back for the next one."""
+    previous = signal.SIG_DFL if previous is None else previous  # None: a handler not installed from Python
+
+    def handler(number: int, frame: Any) -> None:
+        signal.signal(number, previous)
+        # os.write: a print() here could re-enter a print in progress on the same buffered stdout
+        os.write(
+            1, f"Signal {number} after the training's end: the process finishes first (a second one acts at once)\n".encode()
+        )
+
+    return handler
 
 
 def _read(file: Any) -> str:

@@ -8,8 +8,10 @@
 #
 # Preemption and time limits: Slurm sends SIGTERM to this script 120 s before it stops the task (--signal), this
 # script passes it on to the runner, every zoo run writes a checkpoint and exits, and the task is requeued
-# (--requeue; `scontrol requeue` where the time limit, not a preemption, ends it). The requeued task resumes its runs
-# from their checkpoints. Exit status 75: interrupted, resumable.
+# (--requeue; `scontrol requeue` of this task where the time limit, not a preemption, ends it). The requeued task
+# starts again once Slurm lets it (AuthInfo's cred_expire + 1 s: 121 s by default) and resumes its runs from their
+# checkpoints. Slurm may send the signal up to a minute before the 120 s (sbatch's manual). Exit status 75:
+# interrupted, resumable. Tested on a real single-node Slurm 22.05: tests/test_slurm.py.
 #
 #SBATCH --job-name=sb3-stabq-bench
 #SBATCH --cpus-per-task=2
@@ -33,7 +35,11 @@ while kill -0 "$runner" 2>/dev/null; do # `wait` returned for the signal: wait f
     wait "$runner" || status=$?
 done
 if [ "$status" -eq 75 ] && [ -n "${SLURM_JOB_ID:-}" ]; then
-    echo "interrupted: requeueing job $SLURM_JOB_ID, which resumes its runs from their checkpoints"
-    scontrol requeue "$SLURM_JOB_ID" || true # already requeued by a preemption
+    # This task alone: in an array, one task's SLURM_JOB_ID is also the array's id, and `scontrol requeue <array id>`
+    # requeues every task of the array, running or finished (seen on Slurm 22.05).
+    task="${SLURM_ARRAY_JOB_ID:+${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}}"
+    task="${task:-$SLURM_JOB_ID}"
+    echo "interrupted: requeueing job $task, which resumes its runs from their checkpoints"
+    scontrol requeue "$task" || true # already requeued by a preemption
 fi
 exit "$status"
