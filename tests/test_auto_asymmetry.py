@@ -133,6 +133,7 @@ def test_several_environments_and_save_load_keep_alpha(tmp_path):
     assert float(loaded.asymmetry_tensor) == alpha
 
 
+@pytest.mark.compile
 def test_compiled_update_reads_alpha_without_recompiling():
     """The compiled and the eager update give the same critic loss at each alpha, and changing alpha between
     updates does not recompile (dynamo would raise on a recompilation)."""

@@ -25,7 +25,15 @@ def _model(algo: str, compile_update, **overrides):
     return SACLite({"saclite": "MlpPolicy", "saclite-cnf": "CNFPolicy", "saclite-vql": "VQLPolicy"}[algo], env, **kwargs)
 
 
-@pytest.mark.parametrize("algo", ["saclite", "saclite-cnf", "saclite-vql"])
+# the flow and variational actors compile for a minute or more each with an empty Inductor cache: the compile tier
+@pytest.mark.parametrize(
+    "algo",
+    [
+        "saclite",
+        pytest.param("saclite-cnf", marks=pytest.mark.compile),
+        pytest.param("saclite-vql", marks=pytest.mark.compile),
+    ],
+)
 def test_compiled_saclite_update_equals_eager(algo):
     """Same initial networks, same batch, same seeds: the same losses and parameters after each of 3 updates."""
     eager, compiled = (_model(algo, flag, learning_starts=1000) for flag in (False, True))

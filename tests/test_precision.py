@@ -99,6 +99,7 @@ def test_every_output_leaves_bf16_autocast_in_float32(policy):
     assert actions.dtype == log_prob.dtype == q_values.dtype == th.float32
 
 
+@pytest.mark.compile
 def test_compiled_and_eager_bf16_updates_agree():
     model, data = _filled(TD2GN, compile_update=True)
     _, compiled = _one_step(model, data, bf16=True)
