@@ -304,11 +304,18 @@ def _logged_panels(figure_spec: Figure, suite: Suite, results: Path, path: Path)
     return lines
 
 
+def _two_and_five(value: float, _: Any) -> str:
+    """A log axis' minor tick label: 0.2, 0.5, 2, 5, 20, ...; the others unlabelled."""
+    leading = round(value / 10 ** np.floor(np.log10(value)))
+    return f"{value:g}" if leading in (2, 5) else ""
+
+
 def _cost_panels(figure_spec: Figure, evidence: Evidence, path: Path) -> list[str]:
     """What a user buys with compute: each finished run's final score against its core-hours (log scale), one panel per
     environment, a colour per label (this suite's, then ``other_suites``'); returns a table of each label's final IQM
     [interval] and its core-hours per run (median, range)."""
     from matplotlib import pyplot as plt
+    from matplotlib import ticker
 
     sides = [(None, label) for label in figure_spec.labels] + list(figure_spec.other_suites)
     lines = ["| environment | label | final score, IQM [95% interval] | core-hours per run: median [min, max] |",
@@ -331,6 +338,9 @@ def _cost_panels(figure_spec: Figure, evidence: Evidence, path: Path) -> list[st
                 f" [{np.nanmin(hours):.2f}, {np.nanmax(hours):.2f}] |"
             )
         axis.set(title=env, xlabel="core-hours per run", ylabel="final score", xscale="log")
+        # plain numbers, and of the minor ticks only 2x and 5x (a range within a decade labels every one, overlapping)
+        axis.xaxis.set_major_formatter(ticker.FuncFormatter(lambda value, _: f"{value:g}"))
+        axis.xaxis.set_minor_formatter(ticker.FuncFormatter(_two_and_five))
         axis.grid(alpha=0.3)
     axes[0][0].legend(fontsize=7)
     if figure_spec.title:
