@@ -126,3 +126,4 @@ claims:
 figures:
   - {file: screen.png, curves: [Chosen, Residual, UTD2, NoTarget], title: "the screen: one lever at a time on the defaults"}
   - {file: contenders.png, curves: [Chosen, TD3, SAC, AQL], title: "the defaults and the contenders"}
+  - {file: cost.png, cost: [Chosen, Residual, UTD2, NoTarget, TD3, SAC, AQL], other_suites: {recipe_1e5: [CrossQ]}, title: "what a run buys: final score against its core-hours"}
