@@ -17,7 +17,8 @@ OURS = ("td2gn", "aql", "saclite", "saclite-cnf", "saclite-vql")
 # GroupNorm), and TD2GN with TD3's delayed actor (the actor and the target EMA every second gradient step), issue 61.
 PROTOTYPES = ("td2gn-thesis", "td2gn-delayed")
 # A contender "<ours>-eager" is ours with compile_update=False (the path of short runs); "<ours>-bf16" is ours with
-# precision="bf16" (the update's matrix products in bfloat16).
+# precision="bf16" (the update's matrix products in bfloat16); "<ours>-mkl" is ours with its float32 products through
+# torch's own kernels (MKL) instead of oneDNN, as SB3_STABQ_ONEDNN=0 runs it (sb3_stabq/networks/matmul.py).
 SB3 = ("sb3-td3", "sb3-sac")
 SBX = ("sbx-td3", "sbx-sac")
 SACLITE_POLICIES = {"saclite": "MlpPolicy", "saclite-cnf": "CNFPolicy", "saclite-vql": "VQLPolicy"}
@@ -54,8 +55,7 @@ def make_model(
     policy_kwargs: dict[str, Any] | None = None,
 ) -> Any:
     """
-    The contender ``name`` (one of ``OURS``, ``SB3``, ``SBX``, ``<ours>-eager`` or ``<ours>-bf16``) on a fresh
-    ``env_id``.
+    The contender ``name`` (one of ``OURS``, ``SB3``, ``SBX``, or ``<ours>[-eager|-bf16][-mkl]``) on a fresh ``env_id``.
 
     :param compile_update: our algorithms' ``compile_update`` (``-eager`` contenders: ``False``)
     :param policy_kwargs: extra policy arguments of our algorithms (e.g. ``critic_arch="residual"``)
@@ -78,8 +78,11 @@ def make_model(
             return sb3.TD3("MlpPolicy", env, policy_kwargs=arch, action_noise=noise, **common)
         return sb3.SAC("MlpPolicy", env, policy_kwargs=arch, **common)
     import sb3_stabq
+    from sb3_stabq.networks import matmul
 
     precision = "fp32"
+    if name.endswith("-mkl"):
+        name, matmul.ENABLED = name.removesuffix("-mkl"), False  # read when a layer runs or is traced
     if name.endswith("-eager"):
         name, compile_update = name.removesuffix("-eager"), False
     if name.endswith("-bf16"):

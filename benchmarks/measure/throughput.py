@@ -4,13 +4,15 @@ Every contender trains HalfCheetah-v4 with batch 256, [256, 256] networks and on
 thread for SBX) in a fresh subprocess; the rounds interleave the contenders (A B C ... A B C ...) so that
 a slow phase of the machine hits all of them. Our algorithms run the compiled update (``compile_update=True``,
 what ``"auto"`` picks for a run of 50k training steps or more); ``td2gn-eager`` is TD2GN's eager update, what short runs
-use. Reported:
+use. A contender ending in ``-mkl`` multiplies its float32 matrices with torch's own kernels (MKL) instead of
+oneDNN, as ``SB3_STABQ_ONEDNN=0`` runs it (``sb3_stabq/networks/matmul.py``). Reported:
 
 - env-steps/s after ``learning_starts`` (median over rounds) and the ratios against the targets;
 - compile time of the first process (empty Inductor cache) and of a second one (cached);
-- one update (``train`` without the environment) eager, compiled and compiled under bf16 autocast, against
-  the fp32 matmul FLOP bound, for HalfCheetah-v4, Humanoid-v4 (376-D observations) and the residual critic
-  (``critic_arch="residual"``, 2 blocks of 2048/1024);
+- one update (``train`` without the environment) eager and compiled, each through oneDNN and through MKL, and
+  compiled under bf16 autocast, against the fp32 matmul FLOP bound at each kernel's measured rate, for HalfCheetah-v4,
+  Humanoid-v4 (376-D observations) and the residual critic (``critic_arch="residual"``, 2 blocks of 512/512 and of
+  2048/1024);
 - a profile of the compiled TD2GN update, kernel by kernel.
 
     python benchmarks/measure/throughput.py --rounds 3 --steps 2000 --output benchmarks/results/throughput.md
@@ -43,6 +45,8 @@ TARGETS = [
     ("td2gn-eager", "sb3-td3", None),
     ("td2gn-bf16", "sbx-td3", 1.0),
     ("td2gn-bf16", "td2gn", None),
+    ("td2gn", "td2gn-mkl", None),
+    ("td2gn-mkl", "sb3-td3", None),
     *((prototype, "sb3-td3", None) for prototype in PROTOTYPES),
 ]
 # Update-only configurations: name -> (env id, policy kwargs, gradient steps per environment step)
@@ -57,7 +61,7 @@ UPDATE_CONFIGS: dict[str, tuple[str, dict[str, Any], int]] = {
     "HalfCheetah-v4, residual critic (2 blocks 2048/1024)": ("HalfCheetah-v4", {"critic_arch": "residual", "n_blocks": 2}, 1),
 }
 SECTIONS = ("steps", "compile", "update", "profile")
-UPDATE_MODES = ("eager", "compiled", "compiled-bf16")
+UPDATE_MODES = ("eager-mkl", "eager", "compiled-mkl", "compiled", "compiled-bf16")
 
 
 def _subprocess(*arguments: str, extra_env: dict[str, str] | None = None, script: str = __file__) -> dict[str, Any]:
@@ -107,11 +111,13 @@ def measure_compile(name: str) -> dict[str, float]:
 def measure_update(config: str, mode: str, updates: int) -> dict[str, float]:
     """
     Milliseconds of the TD2GN gradient steps of one environment step (``train(gradient_steps)`` without the
-    environment, as ``learn`` calls it at ``train_freq=1``) and their fp32 FLOP bound.
+    environment, as ``learn`` calls it at ``train_freq=1``), their fp32 FLOPs and the matmul rates of MKL and oneDNN.
+
+    :param mode: one of ``UPDATE_MODES``
     """
     env_id, policy_kwargs, gradient_steps = UPDATE_CONFIGS[config]
-    name = "td2gn-bf16" if mode == "compiled-bf16" else "td2gn"
-    model = _warm_model(name, env_id, policy_kwargs, compile_update=mode != "eager")
+    name = "td2gn" + ("-bf16" if mode == "compiled-bf16" else "") + ("-mkl" if mode.endswith("-mkl") else "")
+    model = _warm_model(name, env_id, policy_kwargs, compile_update=not mode.startswith("eager"))
     for _ in range(3):  # compile / warm up
         model.train(gradient_steps=gradient_steps, batch_size=256)
     blocks = []  # the median of 5 timed blocks: a slow phase of the machine spoils one block, not the row
@@ -122,7 +128,8 @@ def measure_update(config: str, mode: str, updates: int) -> dict[str, float]:
         blocks.append(1e3 * (time.perf_counter() - start) / max(1, updates // 5))
     milliseconds = statistics.median(blocks)
     flops, shape = update_flops(model)
-    return {"ms": milliseconds, "flops": gradient_steps * flops, "rate": matmul_rate(*shape)}
+    rates = {backend: matmul_rate(*shape, backend=backend) for backend in ("mkl", "onednn")}
+    return {"ms": milliseconds, "flops": gradient_steps * flops, **rates}
 
 
 def profile_compiled_update(updates: int) -> str:
@@ -159,17 +166,26 @@ def update_flops(model: Any, batch: int = 256) -> tuple[int, tuple[int, int, int
     return 4 * actor + 6 * critic, (largest.n_members, batch, largest.in_features, largest.out_features)
 
 
-def matmul_rate(members: int, batch: int, inputs: int, outputs: int, seconds: float = 1.0) -> float:
-    """Sustained fp32 FLOP/s of one thread on a (members, batch, in) x (members, in, out) bmm."""
+def matmul_rate(members: int, batch: int, inputs: int, outputs: int, backend: str, seconds: float = 1.0) -> float:
+    """
+    Sustained fp32 FLOP/s of one thread on a (members, batch, in) x (members, in, out) product: ``torch.bmm`` (MKL)
+    for ``backend="mkl"``, one oneDNN product per member (``matmul.ensemble_linear``, the critic's) for ``"onednn"``.
+    """
     import torch
 
+    from sb3_stabq.networks import matmul
+
     torch.set_num_threads(1)
-    a, b = torch.randn(members, batch, inputs), torch.randn(members, inputs, outputs)
+    a, b, bias = torch.randn(members, batch, inputs), torch.randn(members, inputs, outputs), torch.zeros(members, 1, outputs)
+
+    def product() -> None:
+        torch.bmm(a, b) if backend == "mkl" else matmul.ensemble_linear(a, b, bias)
+
     for _ in range(5):
-        torch.bmm(a, b)
+        product()
     count, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
-        torch.bmm(a, b)
+        product()
         count += 1
     return count * 2 * members * batch * inputs * outputs / (time.perf_counter() - start)
 
@@ -234,28 +250,40 @@ def compile_section() -> list[str]:
     return lines
 
 
-def update_section(updates: int) -> list[str]:
+def update_section(updates: int, repeats: int, configs: list[str] | None) -> list[str]:
     lines = [
         "The TD2GN gradient steps of one environment step (`model.train(gradient_steps=G)`, G = 1 unless the row says"
-        " 2, as `learn` calls it with `train_freq=1`; replay sampling included, no environment), one thread. Bound: the"
-        " fp32 matmul FLOPs of the step (counted from the model's layers, see `update_flops`) at"
-        " the bmm rate measured on the critic's largest layer shape. bf16: the compiled step with"
-        ' `precision="bf16"` (bfloat16 autocast; target: the residual critic at least 2x its fp32 speed).',
+        " 2, as `learn` calls it with `train_freq=1`; replay sampling included, no environment), one thread, each mode"
+        f" in a fresh process, the modes interleaved, {repeats} process(es) each (the median). Float32 products"
+        " through oneDNN (the package's default on x86-64) or through MKL"
+        " (torch's `F.linear`/`bmm`, `SB3_STABQ_ONEDNN=0`). Bound: the fp32 matmul FLOPs of the step (counted from"
+        " the model's layers, see `update_flops`) at the rate each kernel sustains on the critic's largest layer"
+        ' shape. bf16: the compiled step with `precision="bf16"` (bfloat16 autocast, which the oneDNN path leaves to'
+        " torch).",
         "",
-        "| configuration | GFLOP / step | bmm rate GFLOP/s | bound ms | eager ms | compiled ms | compiled bf16 ms |"
-        " achieved / bound (compiled fp32) | compiled speed-up | bf16 speed-up |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| configuration | GFLOP / step | MKL GFLOP/s | oneDNN GFLOP/s | bound ms (oneDNN rate) | eager ms (MKL, oneDNN)"
+        " | compiled ms (MKL, oneDNN) | compiled bf16 ms | achieved / bound (compiled, oneDNN) | oneDNN speed-up"
+        " (compiled) | compiled speed-up (oneDNN) | bf16 speed-up |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for config, (_, policy_kwargs, gradient_steps) in UPDATE_CONFIGS.items():
+        if configs and config not in configs:
+            continue
         widest = max(policy_kwargs.get("residual_widths", (2048, 1024))) if policy_kwargs else 256
         n = max(5, updates * 256 // widest // gradient_steps)
-        out = {mode: _subprocess("--measure-update", config, mode, "--updates", str(n)) for mode in UPDATE_MODES}
-        flops, rate = out["eager"]["flops"], out["eager"]["rate"]
-        bound = 1e3 * flops / rate
-        eager, compiled, bf16 = (out[mode]["ms"] for mode in UPDATE_MODES)
+        runs = [
+            {mode: _subprocess("--measure-update", config, mode, "--updates", str(n)) for mode in UPDATE_MODES}
+            for _ in range(repeats)
+        ]
+        ms = {mode: statistics.median(run[mode]["ms"] for run in runs) for mode in UPDATE_MODES}
+        flops = runs[0]["eager"]["flops"]
+        mkl, onednn = (statistics.median(run[mode][key] for run in runs for mode in UPDATE_MODES) for key in ("mkl", "onednn"))
+        bound = 1e3 * flops / onednn
         lines.append(
-            f"| {config} | {flops / 1e9:.2f} | {rate / 1e9:.0f} | {bound:.2f} | {eager:.2f} | {compiled:.2f} | {bf16:.2f} |"
-            f" {bound / compiled:.2f} | {eager / compiled:.2f}x | {compiled / bf16:.2f}x |"
+            f"| {config} | {flops / 1e9:.2f} | {mkl / 1e9:.0f} | {onednn / 1e9:.0f} | {bound:.2f}"
+            f" | {ms['eager-mkl']:.2f}, {ms['eager']:.2f} | {ms['compiled-mkl']:.2f}, {ms['compiled']:.2f}"
+            f" | {ms['compiled-bf16']:.2f} | {bound / ms['compiled']:.2f} | {ms['compiled-mkl'] / ms['compiled']:.2f}x"
+            f" | {ms['eager'] / ms['compiled']:.2f}x | {ms['compiled'] / ms['compiled-bf16']:.2f}x |"
         )
         print(f"update {config}: {lines[-1]}", file=sys.stderr)
     return lines
@@ -267,6 +295,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000, help="timed env-steps per contender and round")
     parser.add_argument("--learning-starts", type=int, default=1000)
     parser.add_argument("--updates", type=int, default=200, help="timed gradient steps of the update-only table")
+    parser.add_argument("--repeats", type=int, default=1, help="processes per mode and row of the update-only table")
+    parser.add_argument("--configs", nargs="*", choices=list(UPDATE_CONFIGS), default=None, help="update-only rows")
     parser.add_argument("--contenders", nargs="*", default=None)
     parser.add_argument("--output", type=Path, default=None, help="write the markdown report here")
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="the tables to measure")
@@ -295,7 +325,7 @@ def main() -> None:
     if "compile" in args.sections:
         lines += ["", "## Compilation time", "", *compile_section()]
     if "update" in args.sections:
-        lines += ["", "## One update against the FLOP bound", "", *update_section(args.updates)]
+        lines += ["", "## One update against the FLOP bound", "", *update_section(args.updates, args.repeats, args.configs)]
     if "profile" in args.sections:
         title = "Where a compiled TD2GN update spends its time (torch.profiler, 100 updates, Inductor kernels by name)"
         lines += ["", f"## {title}", "", "```", _subprocess("--profile")["table"], "```"]

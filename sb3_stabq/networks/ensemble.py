@@ -12,6 +12,7 @@ from typing import Literal
 import torch as th
 from torch import nn
 
+from sb3_stabq.networks import matmul
 from sb3_stabq.networks.layers import HIDDEN_GAIN, NormType, float32_output, make_norm
 
 CriticArch = Literal["mlp", "residual"]
@@ -20,7 +21,8 @@ RESIDUAL_WIDTHS = (2048, 1024)
 
 class EnsembleLinear(nn.Module):
     """
-    ``n_members`` independent Linear layers applied in one batched matmul.
+    ``n_members`` independent Linear layers applied in one batched matmul (one oneDNN product per member where
+    :mod:`sb3_stabq.networks.matmul` is available).
 
     ``weight[i]`` is member ``i``'s weight as ``(in_features, out_features)``: member ``i`` computes
     ``x @ weight[i] + bias[i]``. Each member is initialized orthogonally with ``gain`` and zero bias.
@@ -38,6 +40,7 @@ class EnsembleLinear(nn.Module):
         self.out_features = out_features
         self.weight = nn.Parameter(th.empty(n_members, in_features, out_features))
         self.bias = nn.Parameter(th.zeros(n_members, 1, out_features))
+        self.onednn = matmul.available()
         for member_weight in self.weight.data:
             # orthogonal_ on the (out, in) view, as nn.Linear stores it
             nn.init.orthogonal_(member_weight.T, gain=gain)
@@ -47,6 +50,8 @@ class EnsembleLinear(nn.Module):
         :param x: ``(batch, in)`` shared by all members, or ``(n_members, batch, in)``
         :return: ``(n_members, batch, out)``
         """
+        if self.onednn and matmul.runs_here(x):
+            return matmul.ensemble_linear(x, self.weight, self.bias)
         if x.dim() == 2:
             x = x.expand(self.n_members, *x.shape)
         return th.baddbmm(self.bias, x, self.weight)

@@ -14,7 +14,7 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
-from sb3_stabq.networks import native
+from sb3_stabq.networks import matmul, native
 
 NormType = Literal["group", "layer"] | None
 NORM_TYPES = ("group", "layer", None)
@@ -114,9 +114,23 @@ def make_norm(norm: NormType, width: int, n_groups: int | None = None) -> nn.Mod
     raise ValueError(f"Unknown normalization {norm!r}: use one of 'group', 'layer' or None.")
 
 
-def orthogonal_linear(in_features: int, out_features: int, gain: float = HIDDEN_GAIN) -> nn.Linear:
-    """``nn.Linear`` with orthogonal weights of the given gain and zero bias (thesis 3.2)."""
-    layer = nn.Linear(in_features, out_features)
+class Linear(nn.Linear):
+    """``nn.Linear`` whose float32 CPU product runs through oneDNN where it is available
+    (:mod:`sb3_stabq.networks.matmul`)."""
+
+    def __init__(self, in_features: int, out_features: int) -> None:
+        super().__init__(in_features, out_features)
+        self.onednn = matmul.available()
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        if self.onednn and x.dim() == 2 and matmul.runs_here(x):
+            return matmul.linear(x, self.weight, self.bias)
+        return F.linear(x, self.weight, self.bias)
+
+
+def orthogonal_linear(in_features: int, out_features: int, gain: float = HIDDEN_GAIN) -> Linear:
+    """A :class:`Linear` with orthogonal weights of the given gain and zero bias (thesis 3.2)."""
+    layer = Linear(in_features, out_features)
     nn.init.orthogonal_(layer.weight, gain=gain)
     nn.init.zeros_(layer.bias)
     return layer

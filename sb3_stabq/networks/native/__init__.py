@@ -1,4 +1,6 @@
-"""A native GroupNorm kernel for the thesis' critic layer (width 256, 16 groups of 16 features) on AVX-512 CPUs.
+"""A native GroupNorm kernel for the thesis' critic layer (width 256, 16 groups of 16 features) on AVX-512 CPUs, and
+the build of the package's native operators (this kernel's and the oneDNN products of ``onednn_linear.cpp``,
+:mod:`sb3_stabq.networks.matmul`).
 
 ``group_norm16.cpp`` computes the forward and backward of GroupNorm without affine (its header gives the formulas)
 and registers them as the operators ``sb3_stabq::group_norm16`` and ``sb3_stabq::group_norm16_backward``. This
@@ -51,11 +53,12 @@ def _cpu_has_avx512() -> bool:
     return "avx512f" in cpu_flags()
 
 
-@functools.cache
-def available() -> bool:
-    """Whether the kernel is built and loaded here (built at the first call; a failed build warns once)."""
-    if os.environ.get("SB3_STABQ_NATIVE", "1") == "0" or platform.machine() != "x86_64" or not _cpu_has_avx512():
-        return False
+def build(name: str, source: Path, extra_cflags: list[str], failure: str) -> bool:
+    """
+    Build and load the operators of ``source`` as the extension ``name`` (once: later processes load the cached
+    build); where the build fails (no C++ compiler or ninja), warn with ``failure`` (what runs instead) and return
+    False.
+    """
     from torch.utils.cpp_extension import _get_build_directory, load
 
     if shutil.which("ninja") is None:  # the ninja wheel's binary, where the environment's bin folder is not on PATH
@@ -65,16 +68,26 @@ def available() -> bool:
             os.environ["PATH"] = ninja.BIN_DIR + os.pathsep + os.environ.get("PATH", "")
         except ImportError:
             pass
-    clear_stale_lock(Path(_get_build_directory("sb3_stabq_group_norm16", verbose=False)) / "lock")
+    clear_stale_lock(Path(_get_build_directory(name, verbose=False)) / "lock")
     try:
-        load("sb3_stabq_group_norm16", [str(SOURCE)], extra_cflags=["-O3", "-mavx512f"], is_python_module=False)
-    except Exception as error:  # no compiler, no ninja, a failed build: the torch formulation is exact
+        load(name, [str(source)], extra_cflags=extra_cflags, is_python_module=False)
+    except Exception as error:  # no compiler, no ninja, a failed build
         warnings.warn(
-            f"sb3_stabq: the native GroupNorm kernel could not be built ({type(error).__name__}: {str(error)[-500:]}); "
-            "GroupNorm runs through torch instead (the same numbers, slower). SB3_STABQ_NATIVE=0 skips the attempt.",
+            f"sb3_stabq: {source.name} could not be built ({type(error).__name__}: {str(error)[-500:]}); {failure}",
             RuntimeWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
+        return False
+    return True
+
+
+@functools.cache
+def available() -> bool:
+    """Whether the kernel is built and loaded here (built at the first call; a failed build warns once)."""
+    if os.environ.get("SB3_STABQ_NATIVE", "1") == "0" or platform.machine() != "x86_64" or not _cpu_has_avx512():
+        return False
+    failure = "GroupNorm runs through torch instead (the same numbers, slower). SB3_STABQ_NATIVE=0 skips the attempt."
+    if not build("sb3_stabq_group_norm16", SOURCE, ["-O3", "-mavx512f"], failure):
         return False
     th.library.register_fake("sb3_stabq::group_norm16", _fake_forward)
     th.library.register_fake("sb3_stabq::group_norm16_backward", _fake_backward)
@@ -93,10 +106,10 @@ def clear_stale_lock(lock: Path, max_age_s: float = STALE_LOCK_S, poll_s: float 
         if age > max_age_s:
             lock.unlink(missing_ok=True)
             warnings.warn(
-                f"sb3_stabq: removed {lock}, {age:.0f} s old: left by a build of the native GroupNorm kernel that did "
-                "not finish (its process was killed); building again.",
+                f"sb3_stabq: removed {lock}, {age:.0f} s old: left by a build of a native kernel that did not finish "
+                "(its process was killed); building again.",
                 RuntimeWarning,
-                stacklevel=3,
+                stacklevel=4,
             )
             return
         time.sleep(poll_s)
