@@ -2,20 +2,33 @@ import pytest
 import torch as th
 import torch.nn.functional as F
 
-from sb3_stabq.networks import matmul
+from sb3_stabq.networks import matmul, native
 from sb3_stabq.networks.ensemble import EnsembleLinear
 from sb3_stabq.networks.layers import Linear
 
 needs_onednn = pytest.mark.skipif(
-    not matmul.available(), reason="the oneDNN products need x86-64, a PyTorch with oneDNN and a C++ compiler"
+    not matmul.build_operators(), reason="the oneDNN operators need x86-64, a PyTorch with oneDNN and a C++ compiler"
 )
+
+
+def _set_onednn(monkeypatch, value):
+    """``SB3_STABQ_ONEDNN=value`` as if set before the process started (``available`` is read once per process)."""
+    monkeypatch.setenv("SB3_STABQ_ONEDNN", value)
+    matmul.available.cache_clear()
+
+
+@pytest.fixture
+def onednn_on(monkeypatch):
+    """The layers through oneDNN, also on an Intel CPU (where they default to MKL)."""
+    _set_onednn(monkeypatch, "1")
+    yield
+    monkeypatch.undo()
+    matmul.available.cache_clear()
 
 
 @pytest.fixture
 def onednn_off(monkeypatch):
-    """``SB3_STABQ_ONEDNN=0`` as if set before the process started (``available`` is read once per process)."""
-    monkeypatch.setenv("SB3_STABQ_ONEDNN", "0")
-    matmul.available.cache_clear()
+    _set_onednn(monkeypatch, "0")
     yield
     monkeypatch.undo()
     matmul.available.cache_clear()
@@ -73,7 +86,7 @@ def test_the_operators_pass_the_custom_operator_checks():
 
 @needs_onednn
 @pytest.mark.parametrize("shared_input", [True, False])
-def test_ensemble_through_onednn_and_its_gradients_equal_the_batched_product(shared_input):
+def test_ensemble_through_onednn_and_its_gradients_equal_the_batched_product(shared_input, onednn_on):
     layer = EnsembleLinear(n_members=3, in_features=6, out_features=4)
     assert layer.onednn
     x = (th.randn(7, 6) if shared_input else th.randn(3, 7, 6)).requires_grad_()
@@ -94,6 +107,26 @@ def test_bf16_autocast_and_other_dtypes_use_the_torch_product():
         assert layer(x).dtype == th.bfloat16  # F.linear under autocast; the oneDNN path would return float32
     assert not matmul.runs_here(x.double())
     assert th.equal(layer.double()(x.double()), F.linear(x.double(), layer.weight, layer.bias))
+
+
+@needs_onednn
+@pytest.mark.parametrize(
+    ("vendor", "setting", "expected"),
+    [("AuthenticAMD", None, True), ("GenuineIntel", None, False), ("GenuineIntel", "1", True), ("AuthenticAMD", "0", False)],
+)
+def test_by_default_only_a_cpu_not_made_by_intel_multiplies_through_onednn(monkeypatch, vendor, setting, expected):
+    monkeypatch.setattr(native, "cpu_vendor", lambda: vendor)
+    if setting is None:
+        monkeypatch.delenv("SB3_STABQ_ONEDNN", raising=False)
+    else:
+        monkeypatch.setenv("SB3_STABQ_ONEDNN", setting)
+    matmul.available.cache_clear()
+    try:
+        assert matmul.available() is expected
+        assert Linear(3, 2).onednn is expected and EnsembleLinear(2, 3, 2).onednn is expected
+    finally:
+        monkeypatch.undo()
+        matmul.available.cache_clear()
 
 
 def test_environment_variable_turns_onednn_off(onednn_off):

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import statistics
 import subprocess
 import sys
@@ -318,7 +319,7 @@ def main() -> None:
         print(json.dumps({"table": profile_compiled_update(100)}))
         return
 
-    command = "python " + " ".join(["benchmarks/measure/throughput.py", *sys.argv[1:]])
+    command = "python " + shlex.join(["benchmarks/measure/throughput.py", *sys.argv[1:]])
     lines = [f"# Training throughput, {ENV_ID}", "", f"Command: `{command}`", "", f"Machine: {machine()}"]
     if "steps" in args.sections:
         lines += ["", "## Steps per second", "", *steps_section(args)]

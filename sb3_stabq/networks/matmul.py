@@ -3,7 +3,7 @@
 PyTorch multiplies float32 matrices on the CPU with MKL, which picks its kernels by the CPU's vendor: on an AMD CPU
 it runs its AVX2 kernels, also where the CPU has AVX-512. oneDNN, which every x86-64 build of PyTorch carries too,
 picks by instruction set. On this project's AMD EPYC (family 26, AVX-512) one thread multiplies the critic's layers
-(batch 256, widths 256-512) at 74-88 GFLOP/s through MKL and 142-191 through oneDNN
+(batch 256, widths 256-512) at 57-81 GFLOP/s through MKL and 102-170 through oneDNN
 (``benchmarks/results/onednn_matmul.md``, with what it makes of a whole update).
 
 The operators of ``native/onednn_linear.cpp`` (built once, like the GroupNorm kernel of :mod:`.native`) call
@@ -19,8 +19,9 @@ They are registered with their gradients and their output shapes, so that ``torc
 (Inductor's own lowering of ``_linear_pointwise`` takes only frozen weights, not ones the update trains).
 
 Where they do not apply (:func:`runs_here`: another device or dtype, the bfloat16 autocast of ``precision="bf16"``;
-:func:`available`: a CPU that is not x86-64, a PyTorch without oneDNN, no C++ compiler, or ``SB3_STABQ_ONEDNN=0``),
-the layers call ``F.linear`` and ``torch.baddbmm``: the same formula, rounded by another kernel.
+:func:`available`: a CPU that is not x86-64, an Intel CPU unless ``SB3_STABQ_ONEDNN=1``, a PyTorch without oneDNN,
+no C++ compiler, or ``SB3_STABQ_ONEDNN=0``), the layers call ``F.linear`` and ``torch.baddbmm``: the same formula,
+rounded by another kernel.
 """
 
 from __future__ import annotations
@@ -41,12 +42,22 @@ SOURCE = Path(native.__file__).with_name("onednn_linear.cpp")
 @functools.cache
 def available() -> bool:
     """
-    Whether the layers multiply through oneDNN in this process: x86-64, a PyTorch with oneDNN, ``SB3_STABQ_ONEDNN``
-    not 0, and the operators built (at the first call, by the layers' constructors; a failed build warns once).
+    Whether the layers multiply through oneDNN in this process (read once, by the first layer's constructor):
+    ``SB3_STABQ_ONEDNN=1`` on any x86-64 CPU, ``0`` never, unset on x86-64 CPUs not made by Intel (where MKL runs
+    AVX-512 kernels itself: unmeasured, so MKL stays), and only where :func:`build_operators` succeeds.
     """
-    if os.environ.get("SB3_STABQ_ONEDNN", "1") == "0" or platform.machine() not in ("x86_64", "AMD64"):
+    setting = os.environ.get("SB3_STABQ_ONEDNN", "auto")
+    if setting == "0":
         return False
-    if not th.backends.mkldnn.is_available():
+    if setting != "1" and native.cpu_vendor() == "GenuineIntel":
+        return False
+    return build_operators()
+
+
+@functools.cache
+def build_operators() -> bool:
+    """Build and register the oneDNN operators: x86-64 and a PyTorch with oneDNN (a failed build warns once)."""
+    if platform.machine() not in ("x86_64", "AMD64") or not th.backends.mkldnn.is_available():
         return False
     failure = "the layers multiply through torch's kernels instead (slower here). SB3_STABQ_ONEDNN=0 skips the attempt."
     if not native.build("sb3_stabq_onednn_linear", SOURCE, ["-O3"], failure):

@@ -49,6 +49,17 @@ def cpu_flags() -> frozenset[str]:
     return next((frozenset(line.split(":", 1)[1].split()) for line in lines if line.startswith("flags")), frozenset())
 
 
+@functools.cache
+def cpu_vendor() -> str:
+    """The ``vendor_id`` of the first CPU in ``/proc/cpuinfo`` (``GenuineIntel``, ``AuthenticAMD``; empty where it
+    cannot be read)."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return ""
+    return next((line.split(":", 1)[1].strip() for line in lines if line.startswith("vendor_id")), "")
+
+
 def _cpu_has_avx512() -> bool:
     return "avx512f" in cpu_flags()
 
