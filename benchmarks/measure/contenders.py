@@ -77,17 +77,28 @@ def make_model(
             noise = NormalActionNoise(np.zeros(action_dim), 0.1 * np.ones(action_dim))
             return sb3.TD3("MlpPolicy", env, policy_kwargs=arch, action_noise=noise, **common)
         return sb3.SAC("MlpPolicy", env, policy_kwargs=arch, **common)
-    import sb3_stabq
     from sb3_stabq.networks import matmul
 
     precision = "fp32"
-    if name.endswith("-mkl"):
-        name, matmul.ENABLED = name.removesuffix("-mkl"), False  # read when a layer runs or is traced
+    if name.endswith("-mkl"):  # SB3_STABQ_ONEDNN=0, read by the layers' constructors (matmul.available)
+        name = name.removesuffix("-mkl")
+        os.environ["SB3_STABQ_ONEDNN"] = "0"
+        matmul.available.cache_clear()
     if name.endswith("-eager"):
         name, compile_update = name.removesuffix("-eager"), False
     if name.endswith("-bf16"):
         name, precision = name.removesuffix("-bf16"), "bf16"
     ours = {**common, "compile_update": compile_update, "policy_kwargs": policy_kwargs, "precision": precision}
+    model = _ours(name, env, ours)
+    products = {m.onednn for m in model.policy.modules() if hasattr(m, "onednn")}
+    if products != {matmul.available()}:
+        raise RuntimeError(f"{name}: the layers' products are not the contender's ({products})")
+    return model
+
+
+def _ours(name: str, env: Any, ours: dict[str, Any]) -> Any:
+    import sb3_stabq
+
     if name == "aql":
         return sb3_stabq.AQL("MlpPolicy", env, asymmetry=0.6, **ours)
     if name == "td2gn":

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from contenders import ONE_THREAD, PROTOTYPES, SB3, SBX, machine, make_model, write_report
+from onednn_products import rate
 
 ENV_ID = "HalfCheetah-v4"
 OURS = ("td2gn", "td2gn-eager", "td2gn-bf16", "aql", "saclite")
@@ -170,25 +171,22 @@ def update_flops(model: Any, batch: int = 256) -> tuple[int, tuple[int, int, int
 def matmul_rate(members: int, batch: int, inputs: int, outputs: int, backend: str, seconds: float = 1.0) -> float:
     """
     Sustained fp32 FLOP/s of one thread on a (members, batch, in) x (members, in, out) product: ``torch.bmm`` (MKL)
-    for ``backend="mkl"``, one oneDNN product per member (``matmul.ensemble_linear``, the critic's) for ``"onednn"``.
+    for ``backend="mkl"``, one oneDNN product per member (``matmul.ensemble_linear``, the critic's) for ``"onednn"``
+    (NaN where the oneDNN operators cannot be built).
     """
     import torch
 
     from sb3_stabq.networks import matmul
 
     torch.set_num_threads(1)
+    if backend == "onednn" and not matmul.build_operators():
+        return float("nan")
     a, b, bias = torch.randn(members, batch, inputs), torch.randn(members, inputs, outputs), torch.zeros(members, 1, outputs)
 
     def product() -> None:
         torch.bmm(a, b) if backend == "mkl" else matmul.ensemble_linear(a, b, bias)
 
-    for _ in range(5):
-        product()
-    count, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        product()
-        count += 1
-    return count * 2 * members * batch * inputs * outputs / (time.perf_counter() - start)
+    return 1e9 * rate(product, 2 * members * batch * inputs * outputs, seconds)
 
 
 # --------------------------------------------------------------------------------------------------------- report
