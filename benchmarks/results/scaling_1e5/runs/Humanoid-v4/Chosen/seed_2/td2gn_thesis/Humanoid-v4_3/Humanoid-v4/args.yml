@@ -1,0 +1,93 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - td2gn_thesis
+  - - conf_file
+    - null
+  - - device
+    - auto
+  - - env
+    - Humanoid-v4
+  - - env_kwargs
+    - null
+  - - eval_env_kwargs
+    - null
+  - - eval_episodes
+    - 10
+  - - eval_freq
+    - 10000
+  - - gym_packages
+    - []
+  - - hyperparams
+    - callback:
+      - sb3_stabq.infra.resume.ResumableTraining:
+          checkpoint_freq: 10000
+          save_path: benchmarks/results/scaling_1e5/runs/Humanoid-v4/Chosen/seed_2/checkpoints
+      learning_rate: 0.001
+      policy_kwargs: dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')
+      tau: 0.02
+  - - log_folder
+    - benchmarks/results/scaling_1e5/runs/Humanoid-v4/Chosen/seed_2
+  - - log_interval
+    - -1
+  - - max_total_trials
+    - null
+  - - n_eval_envs
+    - 1
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_timesteps
+    - 100000
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - num_threads
+    - 1
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - progress
+    - false
+  - - pruner
+    - median
+  - - sampler
+    - tpe
+  - - save_freq
+    - -1
+  - - save_replay_buffer
+    - false
+  - - seed
+    - 2
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - tensorboard_log
+    - ''
+  - - track
+    - false
+  - - trained_agent
+    - ''
+  - - trial_id
+    - null
+  - - truncate_last_trajectory
+    - true
+  - - uuid
+    - false
+  - - vec_env
+    - dummy
+  - - verbose
+    - 1
+  - - wandb_entity
+    - null
+  - - wandb_group
+    - null
+  - - wandb_project_name
+    - sb3
+  - - wandb_tags
+    - []

@@ -1,0 +1,35 @@
+!!python/object/apply:collections.OrderedDict
+- - - actor_noise
+    - 0.2
+  - - batch_size
+    - 256
+  - - buffer_size
+    - 1000000
+  - - callback
+    - - sb3_stabq.infra.resume.ResumableTraining:
+          checkpoint_freq: 10000
+          save_path: benchmarks/results/scaling_1e5/runs/Humanoid-v4/NoTarget/seed_2/checkpoints
+  - - exploration_noise
+    - 0.2
+  - - gamma
+    - 0.99
+  - - gradient_steps
+    - 1
+  - - learning_rate
+    - 0.001
+  - - learning_starts
+    - 10000
+  - - n_timesteps
+    - 1000000.0
+  - - policy
+    - MlpPolicy
+  - - policy_kwargs
+    - dict(net_arch=[256, 256], n_critics=2, critic_norm='group', actor_norm='group')
+  - - target_noise_clip
+    - 0.3
+  - - target_policy_noise
+    - 0.2
+  - - tau
+    - 1.0
+  - - train_freq
+    - 1
