@@ -64,8 +64,8 @@ def actor_rates(n_in: int, n_out: int) -> dict[str, float]:
 
 def main() -> None:
     th.set_num_threads(1)
-    if not matmul.available():
-        raise SystemExit("the oneDNN operators are not available here (x86-64, a C++ compiler, SB3_STABQ_ONEDNN not 0)")
+    if not matmul.build_operators():
+        raise SystemExit("the oneDNN operators cannot be built here (they need x86-64, oneDNN in torch, a C++ compiler)")
     rows = [(f"critic, {m} x {i} x {o}", critic_rates(m, i, o)) for m, i, o in CRITIC_SHAPES]
     rows += [(f"actor, {i} x {o}", actor_rates(i, o)) for i, o in ACTOR_SHAPES]
     print("| layer (members x in x out) | forward MKL / oneDNN | grad input MKL / oneDNN | grad weight MKL / oneDNN |")

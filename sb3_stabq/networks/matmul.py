@@ -43,8 +43,8 @@ SOURCE = Path(native.__file__).with_name("onednn_linear.cpp")
 def available() -> bool:
     """
     Whether the layers multiply through oneDNN in this process (read once, by the first layer's constructor):
-    ``SB3_STABQ_ONEDNN=1`` on any x86-64 CPU, ``0`` never, unset on x86-64 CPUs not made by Intel (where MKL runs
-    AVX-512 kernels itself: unmeasured, so MKL stays), and only where :func:`build_operators` succeeds.
+    ``SB3_STABQ_ONEDNN=1`` on any x86-64 CPU, ``0`` never, unset on x86-64 CPUs not made by Intel (on Intel CPUs MKL
+    runs AVX-512 kernels itself; unmeasured, so MKL stays), and only where :func:`build_operators` succeeds.
     """
     setting = os.environ.get("SB3_STABQ_ONEDNN", "auto")
     if setting == "0":

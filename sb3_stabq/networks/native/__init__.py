@@ -39,25 +39,24 @@ STALE_LOCK_S = 300.0
 
 
 @functools.cache
-def cpu_flags() -> frozenset[str]:
-    """The flags of the first CPU in ``/proc/cpuinfo`` (empty where it cannot be read); the benchmark records name
-    those that pick kernels (``sb3_stabq.bench.runner.KERNEL_CPU_FLAGS``)."""
-    try:
-        lines = Path("/proc/cpuinfo").read_text().splitlines()
-    except OSError:
-        return frozenset()
-    return next((frozenset(line.split(":", 1)[1].split()) for line in lines if line.startswith("flags")), frozenset())
-
-
-@functools.cache
-def cpu_vendor() -> str:
-    """The ``vendor_id`` of the first CPU in ``/proc/cpuinfo`` (``GenuineIntel``, ``AuthenticAMD``; empty where it
-    cannot be read)."""
+def _cpuinfo(field: str) -> str:
+    """The value of ``field`` for the first CPU in ``/proc/cpuinfo`` (empty where it cannot be read)."""
     try:
         lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
         return ""
-    return next((line.split(":", 1)[1].strip() for line in lines if line.startswith("vendor_id")), "")
+    return next((line.split(":", 1)[1].strip() for line in lines if line.split(":", 1)[0].strip() == field), "")
+
+
+def cpu_flags() -> frozenset[str]:
+    """The flags of the first CPU in ``/proc/cpuinfo`` (empty where it cannot be read); the benchmark records name
+    those that pick kernels (``sb3_stabq.bench.runner.KERNEL_CPU_FLAGS``)."""
+    return frozenset(_cpuinfo("flags").split())
+
+
+def cpu_vendor() -> str:
+    """The ``vendor_id`` of the first CPU (``GenuineIntel``, ``AuthenticAMD``; empty where it cannot be read)."""
+    return _cpuinfo("vendor_id")
 
 
 def _cpu_has_avx512() -> bool:

@@ -30,10 +30,6 @@ at::Tensor product(const at::Tensor& a, const at::Tensor& b, const std::optional
     return stack[0].toTensor();
 }
 
-at::Tensor linear(const at::Tensor& x, const at::Tensor& weight, const std::optional<at::Tensor>& bias) {
-    return product(x, weight, bias);
-}
-
 at::Tensor member_input(const at::Tensor& x, int64_t i) { return x.dim() == 2 ? x : x[i]; }
 
 at::Tensor ensemble_linear(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias) {
@@ -71,7 +67,7 @@ TORCH_LIBRARY_FRAGMENT(sb3_stabq, m) {
 }
 
 TORCH_LIBRARY_IMPL(sb3_stabq, CPU, m) {
-    m.impl("onednn_linear", &linear);
+    m.impl("onednn_linear", &product);
     m.impl("onednn_ensemble_linear", &ensemble_linear);
     m.impl("onednn_ensemble_linear_backward_input", &ensemble_linear_backward_input);
     m.impl("onednn_ensemble_linear_backward_weight", &ensemble_linear_backward_weight);
